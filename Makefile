@@ -25,9 +25,11 @@ SETUP := $(VENV)/.installed
 # JOBS x render.threads <= cores (render.threads is 1 unless a config says otherwise).
 MAKEFLAGS += -j$(JOBS)
 
-# Goals that work on one config read its generated include (names, frame list).
-CONFIG_GOALS := movie locus path points scenes frames clean slurm
-ifneq ($(filter $(CONFIG_GOALS),$(MAKECMDGOALS)),)
+# Every goal but these works on one config and reads its generated include: the stage goals
+# (locus, path, points, scenes, frames, movie: one per stage of pipeline/stages/graph.py),
+# their rules, and the config's folder D and NAME.
+NO_CONFIG_GOALS := help setup tools test test-fast golden bench
+ifneq ($(filter-out $(NO_CONFIG_GOALS),$(MAKECMDGOALS)),)
 PLAN := $(OUTPUT)/.make/$(subst /,__,$(CONFIG)).mk
 include $(PLAN)
 # Always re-planned: it rewrites the stage keys whose inputs changed, and itself only when
@@ -41,15 +43,21 @@ endif
 help:
 	@echo "Usage: make TARGET [CONFIG=name-or-path.yaml] [OUTPUT=dir]"
 	@echo
+	@echo "The stages of CONFIG (each brings the ones before it up to date; movie does all):"
+	@$(PYTHON) -m pipeline stages --make-help
+	@echo
 	@grep -E '^## ' $(MAKEFILE_LIST) | sed -e 's/^## /  /' -e 's/: /\t/' | expand -t 14
 
 ## setup: create .venv with the pinned Python packages and install POV-Ray and ffmpeg
 .PHONY: setup
 setup: $(SETUP) tools
 
-$(SETUP): requirements.txt
+# The package itself is installed editable (the checkout is what runs), with the venv's own
+# setuptools, so setting up fetches nothing but the pinned packages.
+$(SETUP): requirements.txt pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/pip install --quiet --disable-pip-version-check -r requirements.txt
+	$(VENV)/bin/pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
 	touch $@
 
 ## tools: install Debian's povray and ffmpeg when missing (as root; otherwise say how)
@@ -63,45 +71,6 @@ tools:
 	    echo "POV-Ray and ffmpeg are needed; install them with:" \
 	         "sudo apt-get update && sudo apt-get install -y povray ffmpeg" >&2; exit 1; \
 	fi
-
-## movie: every stage for CONFIG, up to OUTPUT/NAME/NAME.mp4 and contact.png
-.PHONY: movie locus path points scenes frames
-movie: $(D)/$(NAME).mp4
-## locus: the connectedness locus (locus.npz, locus.png)
-locus: $(D)/.stamps/locus.key
-## path: the connected path (path.csv, ifs/frame_NNNN.yaml)
-path: $(D)/.stamps/path.key
-## points: per-frame point data (points/frame_NNNN.ply)
-points: $(D)/.stamps/points.key
-## scenes: per-frame POV-Ray scenes (scenes/frame_NNNN.pov)
-scenes: $(D)/.stamps/scenes.key
-## frames: render every frame (frames/frame_NNNN.png); make -jN runs N at once
-frames: $(FRAME_PNGS)
-
-ifdef D
-# Each stage brings the ones before it up to date, so the scenes rule computes locus, path and
-# points too when they are stale, in one process instead of four.
-UPSTREAM_KEYS := $(D)/keys/locus.json $(D)/keys/path.json $(D)/keys/points.json
-$(D)/.stamps/locus.key: $(D)/keys/locus.json
-	$(PIPE) locus $(CONFIG) --output $(OUTPUT)
-
-$(D)/.stamps/path.key: $(D)/keys/locus.json $(D)/keys/path.json
-	$(PIPE) path $(CONFIG) --output $(OUTPUT)
-
-$(D)/.stamps/points.key: $(D)/keys/locus.json $(D)/keys/path.json $(D)/keys/points.json
-	$(PIPE) points $(CONFIG) --output $(OUTPUT)
-
-$(D)/.stamps/scenes.key: $(UPSTREAM_KEYS) $(D)/keys/scenes.json
-	$(PIPE) scenes $(CONFIG) --output $(OUTPUT)
-
-# The frame rules are generated in $(PLAN): interleaved groups of frames, each frame a target.
-# A frame is renamed into place only when whole, so one that exists is never half-written:
-# Make must not delete the finished frames of an interrupted group.
-.PRECIOUS: $(FRAME_PNGS)
-
-$(D)/$(NAME).mp4: $(FRAME_PNGS) $(D)/keys/movie.json
-	$(PIPE) movie $(CONFIG) --output $(OUTPUT)
-endif
 
 ## slurm: write SLURM jobs for CONFIG under OUTPUT/NAME/slurm/ (SUBMIT=1 submits them)
 .PHONY: slurm
@@ -117,6 +86,11 @@ clean:
 .PHONY: test
 test: $(SETUP) tools
 	$(PY) -m pytest -q
+
+## test-fast: the tests that need neither POV-Ray nor ffmpeg (under a minute)
+.PHONY: test-fast
+test-fast: $(SETUP)
+	$(PY) -m pytest -q -m "not slow"
 
 ## golden: re-render the golden-frame references (the only thing that rewrites them)
 .PHONY: golden

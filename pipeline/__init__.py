@@ -1,11 +1,17 @@
-"""Fractal metamorphosis render pipeline.
+"""Fractal metamorphosis render pipeline: one IFS becomes another, filmed with POV-Ray.
 
-Stages, one module each: ``ifs`` (IFS files), ``polar`` (polar decomposition), ``morph`` (the
-two-parameter family T(u, v)), ``connectivity`` (Hata's criterion), ``locus`` and ``path``
-(where the shape stays connected), ``points`` (per-frame point data), ``scene`` (POV-Ray scenes),
-``render`` (POV-Ray), ``movie`` (ffmpeg).  ``config`` validates morph configs, ``stages`` keeps
-the stages up to date, and ``cli`` is the command line (``python -m pipeline``).
+The package is built in floors; each imports only the floors below it:
 
-This file imports nothing heavy on purpose: ``python -m pipeline render-frame`` runs once per
-frame under ``make -j`` and must start quickly.
+- ``maths``   the mathematical core (IFS and chaos game, polar decomposition, the morph family
+              T(u, v), connectedness, the locus, the path): numpy and scipy only;
+- ``formats`` files in and out: configs, IFS files, PLY, images, the stages' artefacts;
+- ``scene``   POV-Ray scene text and data (numbers only into SDL);
+- ``tools``   the external programs: POV-Ray, ffmpeg, Dask, SLURM;
+- ``stages``  the stage table (``stages.graph``) and one module per stage;
+- ``engine``  freshness, locks, the runner, frame rendering and the Make include, all
+              derived from the stage table;
+- ``cli``     the command line (``python -m pipeline``, ``fractal-morph``).
+
+This file imports nothing on purpose: ``python -m pipeline render-frame`` runs once per group of
+frames under ``make -j`` and must start quickly.
 """

@@ -23,17 +23,17 @@ import threading
 import time
 from pathlib import Path
 
+import numpy as np
+import psutil
+
+from pipeline.engine.runner import Pipeline
+from pipeline.formats.config import load_config
+from pipeline.formats.ifs_file import load_ifs
+from pipeline.maths.ifs import IFS, default_weights
+from pipeline.maths.locus import connectedness_locus
+from pipeline.maths.morph import build_morph
+
 REPO = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO))
-
-import numpy as np  # noqa: E402
-import psutil  # noqa: E402
-
-from pipeline.config import load_config  # noqa: E402
-from pipeline.ifs import IFS, default_weights, load_ifs  # noqa: E402
-from pipeline.locus import connectedness_locus  # noqa: E402
-from pipeline.morph import build_morph  # noqa: E402
-from pipeline.stages import Pipeline  # noqa: E402
 
 
 def machine() -> str:
@@ -115,8 +115,8 @@ def make(goal: str, output: Path, config: str = "cloud.yaml") -> tuple[float, in
 
 def bench_movie() -> None:
     config = load_config("cloud.yaml")
-    print(f"\n## make movie on configs/cloud.yaml ({config['frames']} frames, "
-          f"{config['render']['width']} x {config['render']['height']}, {config['fps']} fps; "
+    print(f"\n## make movie on configs/cloud.yaml ({config.frames} frames, "
+          f"{config.render.width} x {config.render.height}, {config.fps} fps; "
           "goal: <= 300 s, <= 10% outside POV-Ray and ffmpeg, < 2 GB)")
     with tempfile.TemporaryDirectory() as folder:
         out = Path(folder)
@@ -131,9 +131,9 @@ def bench_movie() -> None:
                   for p in sorted((root / "logs").glob("frame_*.log"))]
         jobs = os.cpu_count() or 1
         started = time.perf_counter()
-        subprocess.run(["ffmpeg", "-v", "error", "-y", "-framerate", str(config["fps"]), "-i",
+        subprocess.run(["ffmpeg", "-v", "error", "-y", "-framerate", str(config.fps), "-i",
                         str(root / "frames" / "frame_%04d.png"), "-c:v", "libx264", "-pix_fmt",
-                        "yuv420p", "-crf", str(config["movie"]["crf"]), str(out / "x.mp4")],
+                        "yuv420p", "-crf", str(config.movie.crf), str(out / "x.mp4")],
                        check=True)
         ffmpeg = time.perf_counter() - started
         noop, _, _ = make("movie", out)
@@ -163,15 +163,15 @@ def bench_scaling() -> None:
                               ("dask, 2 workers", {"executor": "dask"})):
             pipeline = Pipeline(config, Path(folder) / label.replace(" ", "-").replace(",", ""),
                                 quiet=True)
-            pipeline.scenes()
+            pipeline.update("scenes")
             if kwargs.get("executor") == "dask":
                 with local_dask_cluster(2) as (address, _):
                     started = time.perf_counter()
-                    pipeline.render(frames, threads=1, address=address, **kwargs)
+                    pipeline.update("render", frames, threads=1, address=address, **kwargs)
                     seconds = time.perf_counter() - started
             else:
                 started = time.perf_counter()
-                pipeline.render(frames, threads=1, progress=False, **kwargs)
+                pipeline.update("render", frames, threads=1, progress=False, **kwargs)
                 seconds = time.perf_counter() - started
             results[label] = len(frames) / seconds * 60
         base = results["1 local worker"]

@@ -6,10 +6,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-REPO = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO))
+from pipeline.maths.ifs import IFS, default_weights
 
-from pipeline.ifs import IFS, default_weights  # noqa: E402
+REPO = Path(__file__).resolve().parent.parent
 
 
 def make_ifs(rows, name="test") -> IFS:

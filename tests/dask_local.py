@@ -26,7 +26,7 @@ def local_dask_cluster(workers: int = 2):
     from dask.distributed import Client
     port = free_port()
     address = f"tcp://127.0.0.1:{port}"
-    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    env = dict(os.environ)          # the package is installed in the venv (pip install -e .)
 
     def spawn(*args):
         return subprocess.Popen([DASK, *args], cwd=REPO, env=env, stdout=subprocess.DEVNULL,

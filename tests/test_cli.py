@@ -3,7 +3,7 @@ import json
 import numpy as np
 import yaml
 
-from pipeline.ifs import load_ifs
+from pipeline.formats.ifs_file import load_ifs
 
 from .conftest import REPO, run_pipeline
 
@@ -64,8 +64,8 @@ def test_command_line_values_are_checked(tmp_path, write):
 
 
 def test_names_with_a_trailing_newline_are_refused(write):
-    from pipeline.config import load_config
-    from pipeline.errors import InputError
+    from pipeline.formats.config import load_config
+    from pipeline.formats.errors import InputError
     import pytest
     path = write("c.yaml", f'name: "cloud\\n"\ninitial: {REPO}/configs/ifs/sierpinski.yaml\n'
                  f"final: {REPO}/configs/ifs/sierpinski.yaml\n")

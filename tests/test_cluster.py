@@ -12,9 +12,9 @@ import time
 import numpy as np
 import pytest
 
-from pipeline.config import load_config
-from pipeline.images import read_image
-from pipeline.stages import Pipeline
+from pipeline.formats.config import load_config
+from pipeline.formats.images import read_image
+from pipeline.engine.runner import Pipeline
 
 from .conftest import REPO, run_pipeline
 from .dask_local import local_dask_cluster
@@ -39,12 +39,12 @@ def test_dask_frames_are_pixel_identical_to_local(tmp_path, dask_cluster):
     address, _ = dask_cluster
     config = load_config(CONFIG)
     local = Pipeline(config, tmp_path / "local", quiet=True)
-    local.render(workers=2)
+    local.update("render", workers=2)
     result = run_pipeline("render", CONFIG, "--output", tmp_path / "dask", "--executor", "dask",
                           "--address", address, "--quiet")
     assert result.returncode == 0, result.stderr
     a, b = frames_of(tmp_path / "local" / config.name), frames_of(tmp_path / "dask" / config.name)
-    assert list(a) == list(b) and len(a) == config["frames"]
+    assert list(a) == list(b) and len(a) == config.frames
     for name in a:
         assert np.array_equal(a[name], b[name]), name
     log = (tmp_path / "dask" / config.name / "logs" / "frame_0003.log").read_text()
@@ -57,13 +57,13 @@ def test_a_killed_worker_costs_no_frame(tmp_path, dask_cluster, write):
     config = write("many.yaml", text.replace("frames: 9", "frames: 24")
                    .replace("count: 6000", "count: 40000"))
     pipeline = Pipeline(load_config(config), tmp_path, quiet=True)
-    pipeline.scenes()
+    pipeline.update("scenes")
     logs = tmp_path / "points-dragon" / "logs"
     outcome = {}
 
     def render():
         try:
-            outcome["rendered"] = pipeline.render(executor="dask", address=address)
+            outcome["rendered"] = pipeline.update("render", executor="dask", address=address)
         except Exception as exc:  # reported below
             outcome["error"] = exc
 
@@ -79,7 +79,7 @@ def test_a_killed_worker_costs_no_frame(tmp_path, dask_cluster, write):
     assert len(frames) == 24
     for png in frames:
         assert read_image(png).shape == (90, 160, 3)
-    assert pipeline.render(executor="dask", address=address) == 0   # nothing left to do
+    assert pipeline.update("render", executor="dask", address=address) == 0   # nothing left to do
 
 
 def test_shards_in_separate_processes_cover_every_frame_once(tmp_path):

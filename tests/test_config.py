@@ -1,8 +1,10 @@
 import pytest
 import yaml
 
-from pipeline.config import digest, load_config, stage_inputs
-from pipeline.errors import InputError
+from pipeline.engine.keys import digest, key_documents
+
+from pipeline.formats.config import load_config
+from pipeline.formats.errors import InputError
 
 from .conftest import REPO, run_pipeline
 
@@ -67,21 +69,21 @@ def test_defaults_and_inline_ifs(write):
     path = write("good.yaml", config_text(initial={"maps": [[0.5, 0, 0, 0.5, 0, 0],
                                                              [0.5, 0, 0, 0.5, 0.5, 0]]}))
     config = load_config(path)
-    assert config["frames"] == 96 and config["render"]["width"] == 480
+    assert config.frames == 96 and config.render.width == 480
     assert config.initial.n_maps == 2
 
 
 def test_config_by_name_from_configs_folder():
     config = load_config("dragon-sierpinski")
     assert config.name == "dragon-sierpinski"
-    assert load_config("dragon-sierpinski.yaml").path == config.path
+    assert load_config("dragon-sierpinski.yaml").file == config.file
 
 
 def test_render_settings_leave_upstream_stages_fresh(write):
-    a = stage_inputs(load_config(write("a.yaml", config_text())))
-    b = stage_inputs(load_config(write("b.yaml", config_text(render={"width": 320}))))
-    c = stage_inputs(load_config(write("c.yaml", config_text(final=SIERPINSKI))))
-    for stage in ("morph", "locus", "path", "points", "scenes"):
+    a, b, c = (key_documents(load_config(write(name, text)).value) for name, text in (
+        ("a.yaml", config_text()), ("b.yaml", config_text(render={"width": 320})),
+        ("c.yaml", config_text(final=SIERPINSKI))))
+    for stage in ("locus", "path", "points", "scenes"):
         assert digest(a[stage]) == digest(b[stage])
         assert digest(a[stage]) != digest(c[stage])
     assert digest(a["render"]) != digest(b["render"])

@@ -7,8 +7,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pipeline import connectivity
-from pipeline.connectivity import connected_batch, is_connected, piece_graph
+from pipeline.maths import connectivity
+from pipeline.maths.connectivity import connected_batch, is_connected, piece_graph
 
 
 # --- IFS builders: (N, n, n) linear parts and (N, n) translations ------------------------------
@@ -272,13 +272,16 @@ def test_tolerance_is_scale_invariant():
 
 def test_bad_input():
     linear, translation = CONNECTED["sierpinski"]
-    with pytest.raises(ValueError):
+    # connected_batch wants a batch: one IFS's (N, n, n) is one axis short.
+    with pytest.raises(ValueError,
+                       match=r"linear must have shape \(B, N, n, n\), got \(3, 2, 2\)"):
         connected_batch(linear, translation)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match=r"tolerance must be positive and finite, got 0\b"):
         is_connected(linear, translation, tolerance=0)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError,
+                       match=r"translation must have shape \(1, 3, 2\), got \(1, 3, 1\)"):
         is_connected(linear, translation[:, :1])
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match=r"every linear part must be a contraction"):
         is_connected(linear * 2.5, translation)
 
 

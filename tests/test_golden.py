@@ -10,6 +10,7 @@ reference and a difference image go to ``output/test-failures/<case>/``.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import os
 import re
 import shutil
@@ -20,10 +21,16 @@ import numpy as np
 import OpenImageIO as oiio
 import pytest
 
-from pipeline.config import SCENES_DIR, load_config
-from pipeline.morph import MorphFamily
-from pipeline.render import frame_job, frame_name, render_frame
-from pipeline.stages import Pipeline
+from pipeline.formats.checkout import SCENES_DIR
+
+from pipeline.formats.config import load_config
+from pipeline.maths.morph import MorphFamily
+from pipeline.formats.workspace import frame_name
+from pipeline.formats.path_csv import read_path
+from pipeline.stages.points import compute_points
+from pipeline.stages.scenes import compute_scenes
+from pipeline.tools.povray import render_frame
+from pipeline.engine.runner import Pipeline
 
 from .conftest import REPO
 
@@ -106,7 +113,7 @@ def rendered(tmp_path_factory):
         if case not in done:
             config = case_config(case)
             pipeline = Pipeline(config, root, quiet=True)
-            pipeline.render(golden_frames(config["frames"]), workers=2, progress=False)
+            pipeline.update("render", golden_frames(config.frames), workers=2, progress=False)
             done[case] = root / config.name
         return done[case]
     return render
@@ -117,7 +124,7 @@ def test_frames_match_golden(case, rendered):
     out = rendered(case)
     config = case_config(case)
     problems = []
-    for k in golden_frames(config["frames"]):
+    for k in golden_frames(config.frames):
         name = frame_name(k)
         actual, reference = out / "frames" / f"{name}.png", GOLDEN / case / f"{name}.png"
         if REGENERATE:
@@ -164,9 +171,9 @@ def test_locus_and_path_match_golden(case, rendered):
 def test_same_pixels_run_to_run_and_with_1_or_2_workers(tmp_path, rendered):
     case = "points-dragon"
     config = case_config(case)
-    frames = golden_frames(config["frames"])
+    frames = golden_frames(config.frames)
     one = Pipeline(config, tmp_path / "one", quiet=True)
-    one.render(frames, workers=1, progress=False)
+    one.update("render", frames, workers=1, progress=False)
     for k in frames:
         name = f"{frame_name(k)}.png"
         a = oiio.ImageBuf(str(tmp_path / "one" / case / "frames" / name))
@@ -189,14 +196,14 @@ class ElementwiseFamily(MorphFamily):
 
 def render_middle(pipeline: Pipeline, scenes_dir: Path = SCENES_DIR) -> Path:
     k = golden_frames(pipeline.frames)[1]
-    pipeline.scenes()
-    job = frame_job(pipeline.ws.root, k, pipeline.render_settings(), scenes_dir)
+    pipeline.update("scenes")
+    job = dataclasses.replace(pipeline.frame_jobs([k])[0], scenes_dir=str(scenes_dir))
     render_frame(job)
     return Path(job.png)
 
 
 def middle_reference(case: str) -> Path:
-    return GOLDEN / case / f"{frame_name(golden_frames(case_config(case)['frames'])[1])}.png"
+    return GOLDEN / case / f"{frame_name(golden_frames(case_config(case).frames)[1])}.png"
 
 
 @pytest.mark.skipif(REGENERATE, reason="regenerating references")
@@ -214,14 +221,15 @@ def test_elementwise_interpolation_fails_the_golden(tmp_path):
 def test_a_moved_path_point_fails_the_golden(tmp_path):
     case = "tree-grow"
     pipeline = Pipeline(case_config(case), tmp_path, quiet=True)
-    planned = pipeline.path()
+    pipeline.update("path")
+    planned = read_path(pipeline.ws.path_csv)
     k = golden_frames(pipeline.frames)[1]
     rows = pipeline.ws.path_csv.read_text().splitlines()
     u, v = float(planned.u[k]) + 0.03, float(planned.v[k]) - 0.03
     rows[k + 1] = f"{k},{u!r},{v!r},true"
     pipeline.ws.path_csv.write_text("\n".join(rows) + "\n")
-    pipeline._compute_points(pipeline.read_path())      # downstream of the edited path
-    pipeline._compute_scenes()
+    compute_points(pipeline)                            # downstream of the edited path
+    compute_scenes(pipeline)
     verdict = compare_images(render_middle(pipeline), middle_reference(case))
     assert verdict.failed, verdict
 

@@ -3,10 +3,14 @@ import json
 import numpy as np
 import pytest
 
-from pipeline.errors import InputError
-from pipeline.ifs import chaos_game, ifs_to_yaml, load_ifs
+from pipeline.formats.errors import InputError
+from pipeline.formats.ifs_file import ifs_to_yaml, load_ifs
+from pipeline.maths.ifs import chaos_game
 
 from .conftest import REPO, run_pipeline
+
+ROUNDING = 1e-12    # chaos-game points, bbox corners (coordinates up to ~10): rounding only
+EDGE_SLACK = 1e-9   # slanted edges: the file's 16-digit sqrt(3)/4 against np.sqrt(3), with room
 
 LIBRARY = sorted((REPO / "configs" / "ifs").glob("*.yaml"))
 REQUIRED = ["sierpinski", "heighway-dragon", "terdragon", "levy-c", "koch", "twin-dragon",
@@ -82,14 +86,14 @@ def test_every_library_ifs_passes_inspect(path, tmp_path):
     assert report["maps"] == ifs.n_maps and report["dimension"] == ifs.dimension
     assert 0 < report["contraction"] < 1
     low, high = np.array(report["bbox"])
-    assert np.all(high > low - 1e-12)
+    assert np.all(high > low - ROUNDING)
     assert (tmp_path / "p.png").stat().st_size > 1000
 
 
 def test_yaml_round_trip_is_exact():
     for path in LIBRARY:
         ifs = load_ifs(path)
-        from pipeline.ifs import parse_ifs
+        from pipeline.formats.ifs_file import parse_ifs
         import yaml
         again = parse_ifs(yaml.safe_load(ifs_to_yaml(ifs)), origin="round-trip")
         assert np.array_equal(again.linear, ifs.linear)
@@ -102,6 +106,7 @@ def test_chaos_game_is_seeded_and_on_the_attractor():
     b, maps_b = chaos_game(ifs, 5000, rng=np.random.default_rng(3))
     assert np.array_equal(a, b) and np.array_equal(maps_a, maps_b)
     # Every point of the Sierpinski triangle lies in the unit triangle.
-    assert a[:, 1].min() >= -1e-12 and np.all(a[:, 1] <= np.sqrt(3) * np.minimum(a[:, 0], 1 - a[:, 0]) + 1e-9)
+    assert a[:, 1].min() >= -ROUNDING
+    assert np.all(a[:, 1] <= np.sqrt(3) * np.minimum(a[:, 0], 1 - a[:, 0]) + EDGE_SLACK)
     # map k put the point into its corner third
-    assert np.all(a[maps_a == 1, 0] >= 0.5 - 1e-12)
+    assert np.all(a[maps_a == 1, 0] >= 0.5 - ROUNDING)

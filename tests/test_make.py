@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from pipeline.images import read_image
+from pipeline.formats.images import read_image
 
 from .conftest import REPO
 

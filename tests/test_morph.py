@@ -2,12 +2,19 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from pipeline.ifs import load_ifs
-from pipeline.morph import build_morph, map_cost, match_maps
+from pipeline.formats.ifs_file import load_ifs
+from pipeline.maths.ifs import IFS
+from pipeline.maths.morph import build_morph, map_cost, match_maps
 
 from .conftest import REPO, make_ifs
 
-ENDPOINT_TOL = 1e-12
+ENDPOINT_TOL = 1e-12     # ends rebuilt from polar factors R S: rounding of a few 2x2 products
+ROUNDING = 1e-15         # copied or once-scaled entries of size <= 1: a few ulps
+MINKOWSKI_SLACK = 1e-9   # relative: |det| is exact in theory, only LU rounding can undercut it
+ANGLE_TOL_DEG = 1e-9     # a closed-form half-way angle, in degrees
+# Per-step change bounds over u in [0, 1] (measured: 0.5 for both, SIERPINSKI -> TREE).
+LINEAR_JUMP_PER_STEP = 3.0
+TRANSLATION_JUMP_PER_STEP = 1.0
 SIERPINSKI = make_ifs([[0.5, 0, 0, 0.5, 0, 0], [0.5, 0, 0, 0.5, 0.5, 0],
                        [0.5, 0, 0, 0.5, 0.25, 0.433]])
 TREE = make_ifs([[0, 0, 0, 0.5, 0, 0], [0.42, -0.42, 0.42, 0.42, 0, 0.2],
@@ -53,7 +60,7 @@ def test_same_orientation_never_singular(seed, sign):
     u = np.linspace(0, 1, 201)
     dets = np.linalg.det(family.linear(u))                     # (201, N)
     ends = np.minimum(np.abs(dets[0]), np.abs(dets[-1]))
-    assert np.all(np.abs(dets) >= ends * (1 - 1e-9))
+    assert np.all(np.abs(dets) >= ends * (1 - MINKOWSKI_SLACK))
     assert np.all(np.sign(dets) == sign)
     assert not family.orientation_flip.any()
 
@@ -78,8 +85,9 @@ def test_rotation_takes_the_shorter_arc_and_extra_turns():
     # 170 -> -170 degrees is 20 degrees the short way, through 180.
     assert family.generator[0, 1, 0] == pytest.approx(np.radians(20))
     half = family.at(0.5, 0.5).linear[0]
-    assert np.degrees(np.arctan2(half[1, 0], half[0, 0])) == pytest.approx(180, abs=1e-9) or \
-        np.degrees(np.arctan2(half[1, 0], half[0, 0])) == pytest.approx(-180, abs=1e-9)
+    angle = np.degrees(np.arctan2(half[1, 0], half[0, 0]))
+    assert angle == pytest.approx(180, abs=ANGLE_TOL_DEG) or \
+        angle == pytest.approx(-180, abs=ANGLE_TOL_DEG)
     turned = build_morph(a, b, extra_turns=1)
     assert turned.generator[0, 1, 0] == pytest.approx(np.radians(20) + 2 * np.pi)
     assert np.abs(turned.at(1, 1).linear - b.linear).max() <= ENDPOINT_TOL
@@ -88,8 +96,10 @@ def test_rotation_takes_the_shorter_arc_and_extra_turns():
 def test_u_moves_linear_parts_and_v_translations():
     family = build_morph(SIERPINSKI, TREE)
     mixed = family.at(0.0, 1.0)
-    np.testing.assert_allclose(mixed.linear, SIERPINSKI.linear[family.initial_index], atol=1e-15)
-    np.testing.assert_allclose(mixed.translation, TREE.translation[family.final_index], atol=1e-15)
+    np.testing.assert_allclose(mixed.linear, SIERPINSKI.linear[family.initial_index],
+                               atol=ROUNDING)
+    np.testing.assert_allclose(mixed.translation, TREE.translation[family.final_index],
+                               atol=ROUNDING)
 
 
 def test_continuity_is_order_delta():
@@ -97,8 +107,9 @@ def test_continuity_is_order_delta():
     for steps in (100, 1000):
         u = np.linspace(0, 1, steps + 1)
         jump = np.abs(np.diff(family.linear(u), axis=0)).max()
-        assert jump <= 3.0 / steps
-        assert np.abs(np.diff(family.translation(u), axis=0)).max() <= 1.0 / steps
+        assert jump <= LINEAR_JUMP_PER_STEP / steps
+        assert np.abs(np.diff(family.translation(u), axis=0)).max() \
+            <= TRANSLATION_JUMP_PER_STEP / steps
 
 
 def test_singular_trunk_morph_stays_finite_and_reaches_the_tree():
@@ -113,9 +124,54 @@ def test_padding_uses_copies_of_the_smaller_ifs():
     index0, index1 = match_maps(SIERPINSKI, TREE)
     assert sorted(index1.tolist()) == [0, 1, 2, 3]
     assert set(index0.tolist()) == {0, 1, 2}          # every initial map is used
-    # weights of duplicated maps are split so the padded IFS keeps its measure
-    family = build_morph(SIERPINSKI, TREE)
-    assert family.weights0.sum() == pytest.approx(1.0)
+
+
+def reweighted(ifs, weights):
+    return IFS(ifs.name, ifs.linear, ifs.translation, np.asarray(weights, dtype=float))
+
+
+def assert_weights_split(weights, index, original):
+    """Map i of ``original``, used k times by ``index``, gives each copy w_i / k."""
+    counts = np.bincount(index, minlength=len(original))
+    assert np.all(counts >= 1)                        # every map is used
+    for i, w in enumerate(original):
+        copies = weights[index == i]
+        assert abs(copies.sum() - w) <= ROUNDING      # the copies carry map i's whole weight
+        np.testing.assert_allclose(copies, w / counts[i], rtol=0, atol=ROUNDING)
+
+
+# Unequal weights, so that a split that ignores them, or shares them unevenly, shows.
+WEIGHTED_SIERPINSKI = reweighted(SIERPINSKI, [0.5, 0.3, 0.2])
+WEIGHTED_TREE = reweighted(TREE, [0.1, 0.4, 0.3, 0.2])
+WEIGHTED_PAIR = reweighted(make_ifs([[0.5, 0, 0, 0.5, 0, 0], [0.5, 0, 0, 0.5, 0.5, 0]]),
+                           [0.7, 0.3])
+
+
+@pytest.mark.parametrize("initial, final, correspondence, copies", [
+    (WEIGHTED_SIERPINSKI, WEIGHTED_TREE, None, (1, 2)),    # the initial IFS is padded
+    (WEIGHTED_TREE, WEIGHTED_SIERPINSKI, None, (1, 2)),    # the final IFS is padded
+    (WEIGHTED_TREE, WEIGHTED_PAIR, [0, 0, 0, 1], (1, 3)),  # final map 0 is used three times
+], ids=["pad-initial", "pad-final", "three-copies"])
+def test_duplicated_maps_share_their_weight(initial, final, correspondence, copies):
+    family = build_morph(initial, final, correspondence=correspondence)
+    counts0 = np.bincount(family.initial_index, minlength=initial.n_maps)
+    counts1 = np.bincount(family.final_index, minlength=final.n_maps)
+    padded = counts0 if initial.n_maps < final.n_maps else counts1
+    unpadded = counts1 if initial.n_maps < final.n_maps else counts0
+    assert (padded.min(), padded.max()) == copies     # some maps kept single, some copied
+    assert np.all(unpadded == 1)
+    assert_weights_split(family.weights0, family.initial_index, initial.weights)
+    assert_weights_split(family.weights1, family.final_index, final.weights)
+    # A map used once keeps its own weight, wherever it sits in the family.
+    for weights, index, counts, original in [
+            (family.weights0, family.initial_index, counts0, initial.weights),
+            (family.weights1, family.final_index, counts1, final.weights)]:
+        single = counts[index] == 1
+        np.testing.assert_allclose(weights[single], original[index[single]],
+                                   rtol=0, atol=ROUNDING)
+    # The ends of the family draw the maps with these weights.
+    for (u, v), weights in [((0.0, 0.0), family.weights0), ((1.0, 1.0), family.weights1)]:
+        np.testing.assert_allclose(family.at(u, v).weights, weights, rtol=0, atol=ROUNDING)
 
 
 def test_automatic_pairing_minimises_the_documented_cost():
@@ -143,7 +199,6 @@ def test_three_dimensional_morph():
     rng = np.random.default_rng(5)
     Q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
     Q *= np.sign(np.linalg.det(Q))
-    from pipeline.ifs import IFS
     turned = IFS("turned", Q[None] @ tetra.linear, tetra.translation, tetra.weights)
     family = build_morph(tetra, turned)
     assert max(endpoint_errors(family, tetra, turned)) <= ENDPOINT_TOL

@@ -1,10 +1,14 @@
 import numpy as np
 import plyfile
 
-from pipeline.ifs import load_ifs
-from pipeline.points import frame_points, read_ply, write_ply
+from pipeline.formats.ifs_file import load_ifs
+from pipeline.formats.ply import read_ply, write_ply
+from pipeline.stages.points import frame_points
 
 from .conftest import REPO
+
+# Median point move allowed for a 0.1% / 0.0005 nudge of the maps (measured: about 0.002).
+NEARBY_MEDIAN_MOVE = 0.01
 
 
 def test_ply_is_read_by_an_independent_reader(tmp_path):
@@ -35,20 +39,20 @@ def test_points_are_seeded_and_2d_has_z_zero():
 def test_nearby_ifs_give_nearby_points():
     # The same random words for every frame: a small change of maps moves points a little.
     ifs = load_ifs(REPO / "configs/ifs/sierpinski.yaml")
-    from pipeline.ifs import IFS
+    from pipeline.maths.ifs import IFS
     nudged = IFS("n", ifs.linear * 1.001, ifs.translation + 0.0005, ifs.weights)
     a, b = frame_points(ifs, 4000, seed=5), frame_points(nudged, 4000, seed=5)
     moved = np.hypot(a["x"] - b["x"], a["y"] - b["y"])
-    assert np.median(moved) < 0.01
+    assert np.median(moved) < NEARBY_MEDIAN_MOVE
 
 
 def test_points_move_continuously_through_the_whole_morph(tmp_path):
     # Frame to frame, no point jumps to another map: the movie does not sparkle.
-    from pipeline.config import load_config
-    from pipeline.points import read_ply
-    from pipeline.stages import Pipeline
+    from pipeline.formats.config import load_config
+    from pipeline.formats.ply import read_ply
+    from pipeline.engine.runner import Pipeline
     pipeline = Pipeline(load_config(REPO / "tests/configs/tree-grow.yaml"), tmp_path, quiet=True)
-    pipeline.points()
+    pipeline.update("points")
     frames = [read_ply(tmp_path / "tree-grow" / "points" / f"frame_{k:04d}.ply") for k in range(9)]
     for a, b in zip(frames, frames[1:]):
         assert np.array_equal(a["map"], b["map"])

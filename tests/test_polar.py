@@ -4,22 +4,26 @@ import scipy.linalg
 from hypothesis import given, settings, strategies as st
 from hypothesis.extra.numpy import arrays
 
-from pipeline.polar import polar
+from pipeline.maths.polar import polar
 
-# Named tolerances from the issue: relative reconstruction and orthogonality.
-RECONSTRUCTION_TOL = 1e-12
-ORTHOGONALITY_TOL = 1e-12
-SCIPY_AGREEMENT_TOL = 1e-10
+RECONSTRUCTION_TOL = 1e-12   # ||U H - M|| / ||M||: a backward-stable factorisation, rounding only
+ORTHOGONALITY_TOL = 1e-12    # ||U^T U - I||: U from a closed form or a converged Newton iteration
+SCIPY_AGREEMENT_TOL = 1e-10  # two different algorithms agree to rounding times a mild condition
+PSD_TOL = 1e-12              # relative: eigenvalues of H may dip below 0 by rounding only
+DET_TOL = 1e-12              # det U = +-1 for an orthogonal U: a few products of rounded entries
+HAND_TOL = 1e-15             # factors known in closed form, entries of order 1: a few ulps
+SQRT_TOL = 1e-7              # H of a singular M: sqrt of rounded eigenvalues ~ sqrt(eps) near 0
+TINY = 1e-300                # floor for ||M||, so that the zero matrix compares as 0 <= 0
 
 
 def check_identities(M, U, H):
     n = M.shape[-1]
-    scale = np.maximum(np.linalg.norm(M, axis=(-2, -1)), 1e-300)
-    assert np.all(np.linalg.norm(U @ H - M, axis=(-2, -1)) <= RECONSTRUCTION_TOL * scale + 1e-300)
+    scale = np.maximum(np.linalg.norm(M, axis=(-2, -1)), TINY)
+    assert np.all(np.linalg.norm(U @ H - M, axis=(-2, -1)) <= RECONSTRUCTION_TOL * scale + TINY)
     assert np.all(np.linalg.norm(np.swapaxes(U, -1, -2) @ U - np.eye(n), axis=(-2, -1))
                   <= ORTHOGONALITY_TOL)
     assert np.array_equal(H, np.swapaxes(H, -1, -2))
-    assert np.all(np.linalg.eigvalsh(H) >= -1e-12 * scale[..., None])
+    assert np.all(np.linalg.eigvalsh(H) >= -PSD_TOL * scale[..., None])
 
 
 # Precomputed cases: (M, U, H) by hand.
@@ -40,8 +44,8 @@ CASES = [
 @pytest.mark.parametrize("M, U_expected, H_expected", CASES)
 def test_precomputed_cases(M, U_expected, H_expected):
     U, H = polar(M)
-    np.testing.assert_allclose(U, U_expected, atol=1e-15)
-    np.testing.assert_allclose(H, H_expected, atol=1e-15)
+    np.testing.assert_allclose(U, U_expected, atol=HAND_TOL)
+    np.testing.assert_allclose(H, H_expected, atol=HAND_TOL)
 
 
 def test_closed_form_normalisation_fixes_the_papers_eq7():
@@ -53,7 +57,7 @@ def test_closed_form_normalisation_fixes_the_papers_eq7():
     assert not np.allclose(unnormalised.T @ unnormalised, np.eye(2))
     U, _ = polar(M)
     np.testing.assert_allclose(U, unnormalised / np.sqrt((M**2).sum() + 2 * abs(np.linalg.det(M))),
-                               atol=1e-15)
+                               atol=HAND_TOL)
 
 
 @pytest.mark.parametrize("n", [2, 3, 4])
@@ -76,7 +80,7 @@ def test_negative_determinants(n):
     assert np.all(np.linalg.det(M) < 0)
     U, H = polar(M)
     check_identities(M, U, H)
-    np.testing.assert_allclose(np.linalg.det(U), -1.0, atol=1e-12)
+    np.testing.assert_allclose(np.linalg.det(U), -1.0, atol=DET_TOL)
 
 
 @pytest.mark.parametrize("n", [2, 3])
@@ -101,10 +105,10 @@ def test_near_singular(n):
 def test_rank_deficient_maps_get_a_rotation(M):
     U, H = polar(M)
     check_identities(M, U, H)
-    assert np.linalg.det(U) == pytest.approx(1.0, abs=1e-12)
+    assert np.linalg.det(U) == pytest.approx(1.0, abs=DET_TOL)
     values, vectors = np.linalg.eigh(M.T @ M)
     root = vectors @ np.diag(np.sqrt(np.maximum(values, 0))) @ vectors.T
-    np.testing.assert_allclose(H, root, atol=1e-7)
+    np.testing.assert_allclose(H, root, atol=SQRT_TOL)
 
 
 # Matrix entries as an IFS would have them: no subnormal dust, which no map is made of.
@@ -129,5 +133,5 @@ def test_batch_shapes_and_errors():
     M = np.random.default_rng(0).normal(size=(4, 5, 2, 2))
     U, H = polar(M)
     assert U.shape == H.shape == M.shape
-    with pytest.raises(ValueError, match="square"):
+    with pytest.raises(ValueError, match=r"square matrices, got shape \(2, 3\)"):
         polar(np.zeros((2, 3)))

@@ -3,10 +3,12 @@
 import numpy as np
 import pytest
 
-from pipeline.config import load_config
-from pipeline.images import read_image
-from pipeline.render import RenderError, frame_job, parse_frame_range, render_frame, shard_frames
-from pipeline.stages import Pipeline, StageFailed
+from pipeline.formats.config import load_config
+from pipeline.formats.images import read_image
+from pipeline.engine.frames import parse_frame_range, shard_frames
+from pipeline.tools.povray import RenderError, render_frame
+from pipeline.engine.runner import Pipeline
+from pipeline.formats.errors import StageFailed
 
 from .conftest import REPO, run_pipeline
 
@@ -16,30 +18,30 @@ CONFIG = REPO / "tests" / "configs" / "points-dragon.yaml"
 
 def test_render_writes_frames_logs_and_skips_fresh_ones(tmp_path):
     pipeline = Pipeline(load_config(CONFIG), tmp_path, quiet=True)
-    assert pipeline.render([0, 7]) == 2
+    assert pipeline.update("render", [0, 7]) == 2
     root = tmp_path / "points-dragon"
     image = read_image(root / "frames" / "frame_0007.png")
     assert image.shape == (90, 160, 3)
     assert image.std() > 0.02                    # not a blank frame
     log = (root / "logs" / "frame_0007.log").read_text()
     assert "host" in log and "seconds" in log
-    assert pipeline.render([0, 7]) == 0          # identical inputs: nothing to do
+    assert pipeline.update("render", [0, 7]) == 0          # identical inputs: nothing to do
     assert not list((root / "frames").glob(".*partial*"))
 
 
 def test_a_failing_frame_is_named_and_the_others_finish(tmp_path):
     pipeline = Pipeline(load_config(CONFIG), tmp_path, quiet=True)
-    pipeline.scenes()
+    pipeline.update("scenes")
     root = tmp_path / "points-dragon"
     broken = root / "scenes" / "frame_0002.pov"
     broken.write_text(broken.read_text() + "\nthis is not SDL {\n")
     with pytest.raises(StageFailed, match="frame"):
-        pipeline.render([1, 2, 3])
+        pipeline.update("render", [1, 2, 3])
     assert (root / "frames" / "frame_0001.png").is_file()
     assert (root / "frames" / "frame_0003.png").is_file()
     assert not (root / "frames" / "frame_0002.png").exists()
-    job = frame_job(root, 2, pipeline.render_settings(), REPO / "scenes")
-    with pytest.raises(RenderError) as info:
+    job = pipeline.frame_jobs([2])[0]
+    with pytest.raises(RenderError, match="frame 2: POV-Ray failed on") as info:
         render_frame(job, retries=0)
     assert str(broken) in str(info.value) and "frame 2" in str(info.value)
     assert info.value.tail                       # the end of POV-Ray's own message
@@ -58,7 +60,7 @@ def test_render_command_exit_status_on_failure(tmp_path):
 
 def test_frame_ranges_and_shards():
     assert parse_frame_range("0-3,7", 10) == [0, 1, 2, 3, 7]
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="5-12 is outside 0-9"):
         parse_frame_range("5-12", 10)
     frames = list(range(10))
     shards = [shard_frames(frames, i, 3) for i in range(3)]
@@ -72,7 +74,7 @@ def test_cloud_with_real_scattering_media_renders(tmp_path, write):
     text = text.replace("../../configs/", str(REPO / "configs") + "/")
     config = write("scatter.yaml", text + "scene: {cloud_media: scattering}\n")
     pipeline = Pipeline(load_config(config), tmp_path, quiet=True)
-    pipeline.render([4])
+    pipeline.update("render", [4])
     root = tmp_path / "cloud-small"
     assert "#declare CloudScattering = 1;" in (root / "scenes/frame_0004.pov").read_text()
     image = read_image(root / "frames/frame_0004.png")
@@ -86,9 +88,9 @@ def test_no_flicker_between_frames(tmp_path):
     # Frame-to-frame change follows the motion: no frame jumps away from its neighbours.
     config = load_config(REPO / "tests/configs/tree-grow.yaml")
     pipeline = Pipeline(config, tmp_path, quiet=True)
-    pipeline.render()
+    pipeline.update("render")
     frames = [read_image(tmp_path / config.name / "frames" / f"frame_{k:04d}.png")
-              for k in range(config["frames"])]
+              for k in range(config.frames)]
     steps = np.array([np.abs(b - a).mean() for a, b in zip(frames, frames[1:])])
     assert steps.min() > 0                                  # it moves
     assert steps.max() < 3 * np.median(steps)               # and moves smoothly
@@ -99,7 +101,7 @@ def test_no_flicker_between_frames(tmp_path):
 
 def test_a_relative_output_folder_works_from_anywhere(tmp_path):
     result = run_pipeline("render", CONFIG, "--output", "out", "--frames", "0", "--quiet",
-                          cwd=tmp_path, env={"PYTHONPATH": str(REPO)})
+                          cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     assert (tmp_path / "out" / "points-dragon" / "frames" / "frame_0000.png").is_file()
 

@@ -1,16 +1,14 @@
-"""The movie (H.264 through ffmpeg-python) and a contact sheet of evenly spaced frames."""
+"""The movie: frames encoded to H.264 through ffmpeg-python."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 import ffmpeg
-import numpy as np
 
-from .files import atomic_path
-from .images import read_image, write_image
+from ..formats.files import atomic_path
 
-__all__ = ["MovieError", "encode_movie", "contact_sheet", "contact_frames"]
+__all__ = ["MovieError", "encode_movie"]
 
 
 class MovieError(RuntimeError):
@@ -39,25 +37,3 @@ def encode_movie(frame_pattern: str, movie: Path, *, fps: int, crf: int, frames:
             raise MovieError(f"ffmpeg failed writing {movie}: {' | '.join(tail)}") from None
         except FileNotFoundError:
             raise MovieError("ffmpeg not found: install it (apt-get install -y ffmpeg)") from None
-
-
-def contact_frames(frames: int, count: int) -> list[int]:
-    """``count`` evenly spaced frame numbers from the first to the last."""
-    count = max(1, min(count, frames))
-    return sorted(set(np.rint(np.linspace(0, frames - 1, count)).astype(int).tolist()))
-
-
-def contact_sheet(images: list[Path], sheet: Path, *, columns: int, gap: int = 4,
-                  background: float = 0.1) -> None:
-    """Tile the images in a grid (row by row, in order) and write the sheet."""
-    tiles = [read_image(path)[..., :3] for path in images]
-    height, width = tiles[0].shape[:2]
-    columns = max(1, min(columns, len(tiles)))
-    rows = -(-len(tiles) // columns)
-    canvas = np.full((rows * height + (rows + 1) * gap, columns * width + (columns + 1) * gap, 3),
-                     background, dtype=np.float32)
-    for k, tile in enumerate(tiles):
-        r, c = divmod(k, columns)
-        y, x = gap + r * (height + gap), gap + c * (width + gap)
-        canvas[y:y + height, x:x + width] = tile[:height, :width]
-    write_image(sheet, canvas)

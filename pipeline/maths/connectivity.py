@@ -113,7 +113,11 @@ import itertools
 
 import numpy as np
 
-__all__ = ["connected_batch", "is_connected", "piece_graph"]
+__all__ = ["connected_batch", "is_connected", "piece_graph", "DEFAULT_TOLERANCE"]
+
+# Pieces meet when they come within this fraction of the attractor's diameter: the default of
+# every locus, path and ``inspect`` verdict (``locus.tolerance`` in a config).
+DEFAULT_TOLERANCE = 1 / 200
 
 # The floor is tau / 20, which puts the undecided band at (tau, 1.1 tau].
 _FLOOR_RATIO = 1.0 / 20.0
@@ -754,7 +758,7 @@ def _run(linear: np.ndarray, translation: np.ndarray, tolerance: float,
 
 
 def connected_batch(linear: np.ndarray, translation: np.ndarray, *,
-                    tolerance: float = 1 / 200) -> np.ndarray:
+                    tolerance: float = DEFAULT_TOLERANCE) -> np.ndarray:
     r"""Decide, for a batch of affine IFS, whether each attractor is connected.
 
     Parameters
@@ -793,7 +797,7 @@ def connected_batch(linear: np.ndarray, translation: np.ndarray, *,
 
 
 def is_connected(linear: np.ndarray, translation: np.ndarray, *,
-                 tolerance: float = 1 / 200) -> bool:
+                 tolerance: float = DEFAULT_TOLERANCE) -> bool:
     """Decide whether the attractor of one affine IFS is connected.
 
     Parameters
@@ -810,6 +814,16 @@ def is_connected(linear: np.ndarray, translation: np.ndarray, *,
     See Also
     --------
     connected_batch : the same test for many IFS at once.
+
+    Examples
+    --------
+    The three corner maps r x + (1 - r) p_i of a triangle are connected iff r >= 1/2:
+
+    >>> corners = np.array([[0.0, 0.0], [1.0, 0.0], [0.5, 0.8]])
+    >>> def corner_maps(r):
+    ...     return np.stack([r * np.eye(2)] * 3), (1 - r) * corners
+    >>> is_connected(*corner_maps(0.5)), is_connected(*corner_maps(0.4))
+    (True, False)
     """
     linear = np.asarray(linear, dtype=np.float64)
     translation = np.asarray(translation, dtype=np.float64)
@@ -817,7 +831,7 @@ def is_connected(linear: np.ndarray, translation: np.ndarray, *,
 
 
 def piece_graph(linear: np.ndarray, translation: np.ndarray, *,
-                tolerance: float = 1 / 200) -> np.ndarray:
+                tolerance: float = DEFAULT_TOLERANCE) -> np.ndarray:
     """Which pieces of one attractor meet: the graph of Hata's criterion.
 
     Parameters

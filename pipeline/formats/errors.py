@@ -1,6 +1,6 @@
-"""The one exception type for bad input, so the command line can print it in one line."""
+"""The exceptions the command line prints as one line: bad input (exit 2), a failed stage (1)."""
 
-__all__ = ["InputError"]
+__all__ = ["InputError", "StageFailed"]
 
 
 class InputError(Exception):
@@ -27,3 +27,7 @@ class InputError(Exception):
         """The same error for a document nested under ``prefix`` (an inline IFS in a config)."""
         key = f"{prefix}.{self.key}" if self.key else prefix
         return InputError(self.origin, key, self.rule, self.got)
+
+
+class StageFailed(RuntimeError):
+    """A stage could not finish (frames that failed, ffmpeg); the message says what."""

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .ifs import IFS, chaos_game
+from ..maths.ifs import IFS, chaos_game
 from .images import write_image
 
 __all__ = ["attractor_image", "write_preview"]

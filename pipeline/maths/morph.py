@@ -201,6 +201,23 @@ def build_morph(initial: IFS, final: IFS, *, correspondence: list[int] | None = 
       line only at that one u (listed in ``orientation_flip``).
 
     Maps are paired by :func:`match_maps`; the ends are reproduced to rounding error.
+
+    Examples
+    --------
+    T(0, 0) is the initial IFS and T(1, 1) the final one (up to the order of the maps):
+
+    >>> from pipeline.maths.ifs import default_weights
+    >>> def ifs(name, linear, translation):
+    ...     linear = np.asarray(linear, dtype=float)
+    ...     return IFS(name, linear, np.asarray(translation, dtype=float),
+    ...                default_weights(linear))
+    >>> a = ifs("a", [[[0.5, 0], [0, 0.5]]] * 2, [[0, 0], [0.5, 0]])
+    >>> b = ifs("b", [[[0, -0.6], [0.6, 0]], [[0.4, 0], [0, -0.4]]], [[0.1, 0], [0, 0.3]])
+    >>> family = build_morph(a, b)
+    >>> bool(np.allclose(family.at(0, 0).linear, a.linear[family.initial_index]))
+    True
+    >>> bool(np.allclose(family.at(1, 1).linear, b.linear[family.final_index]))
+    True
     """
     if initial.dimension != final.dimension:
         raise ValueError(f"IFS dimensions differ: {initial.dimension} and {final.dimension}")

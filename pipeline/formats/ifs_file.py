@@ -1,4 +1,4 @@
-"""Iterated function systems: the file format, validation, and the attractor's points.
+"""IFS files: read safely, validate at the door, and write back exactly.
 
 An IFS file is YAML::
 
@@ -17,26 +17,20 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import yaml
 
+from ..maths.ifs import IFS, contraction_factors, default_weights
 from .errors import InputError
 
 __all__ = [
-    "IFS",
     "parse_ifs",
     "load_ifs",
     "load_yaml",
     "ifs_to_document",
     "ifs_to_yaml",
-    "contraction_factors",
-    "default_weights",
-    "fixed_point",
-    "chaos_game",
-    "attractor_bbox",
     "NAME_PATTERN",
 ]
 
@@ -47,37 +41,6 @@ MAX_CONTRACTION = 0.999
 # Each point records the map that made it in one byte (the PLY's uint8 ``map``).
 MAX_MAPS = 255
 _IFS_KEYS = ("name", "source", "description", "maps", "weights")
-
-
-@dataclass(frozen=True, eq=False)
-class IFS:
-    """An affine IFS {x -> linear[i] @ x + translation[i]}.
-
-    Attributes
-    ----------
-    name : str
-    linear : (N, n, n) ndarray
-    translation : (N, n) ndarray
-    weights : (N,) ndarray
-        Chaos-game probabilities, summing to 1.
-    source : str
-        Where the coefficients come from.
-    """
-
-    name: str
-    linear: np.ndarray
-    translation: np.ndarray
-    weights: np.ndarray
-    source: str = ""
-    description: str = field(default="")
-
-    @property
-    def n_maps(self) -> int:
-        return self.linear.shape[0]
-
-    @property
-    def dimension(self) -> int:
-        return self.linear.shape[1]
 
 
 def load_yaml(path: str | Path) -> object:
@@ -243,82 +206,3 @@ def ifs_to_yaml(ifs: IFS) -> str:
                      allow_unicode=True, width=120)
 
 
-def contraction_factors(linear: np.ndarray) -> np.ndarray:
-    """Spectral norm of each linear part: ``linear`` (..., n, n) -> (...)."""
-    return np.linalg.norm(linear, ord=2, axis=(-2, -1))
-
-
-def default_weights(linear: np.ndarray) -> np.ndarray:
-    """Chaos-game weights proportional to |det|, the usual choice for an even density.
-
-    A singular map (a fern's stem) would get weight 0 and never be drawn, so each weight is
-    floored at 1% of the total before normalising.
-    """
-    dets = np.abs(np.linalg.det(linear))
-    total = dets.sum()
-    if total <= 0:
-        return np.full(len(dets), 1.0 / len(dets))
-    w = np.maximum(dets, 0.01 * total)
-    return w / w.sum()
-
-
-def fixed_point(matrix: np.ndarray, vector: np.ndarray) -> np.ndarray:
-    """The fixed point x = matrix @ x + vector of a contraction (a point of the attractor)."""
-    n = matrix.shape[-1]
-    return np.linalg.solve(np.eye(n) - matrix, vector[..., None])[..., 0]
-
-
-def chaos_game(ifs: IFS, n_points: int, *, rng: np.random.Generator,
-               chains: int = 2048, burn_in: int = 40) -> tuple[np.ndarray, np.ndarray]:
-    """Points of the attractor by the chaos game, with the map that produced each.
-
-    Runs ``chains`` independent chains side by side (vectorised) from the fixed point of map 0,
-    which already lies on the attractor; ``burn_in`` steps make the chains independent of the
-    start.  With the same ``rng`` state, IFS whose maps are close give points that are close
-    (each point is T_w(x0) for the same random word w), which is what keeps animation frames
-    free of flicker.
-
-    Returns
-    -------
-    points : (n_points, n) ndarray
-    maps : (n_points,) uint8 ndarray
-        The index of the last map applied: point k lies in the attractorlet T_maps[k](A).
-    """
-    chains = max(1, min(chains, n_points))
-    steps = -(-n_points // chains)
-    cumulative = np.cumsum(ifs.weights)
-    cumulative[-1] = 1.0
-    x = np.broadcast_to(fixed_point(ifs.linear[0], ifs.translation[0]),
-                        (chains, ifs.dimension)).copy()
-    points = np.empty((steps, chains, ifs.dimension))
-    produced = np.empty((steps, chains), dtype=np.uint8)
-    draws = rng.random((burn_in + steps, chains))
-    choice = np.minimum(np.searchsorted(cumulative, draws, side="right"), ifs.n_maps - 1)
-    if ifs.dimension == 2:
-        # 2-D: gather every step's coefficients at once, then the loop is plain arithmetic
-        # (several times faster than a batched matrix product per step).
-        a, b, c, d = (ifs.linear[:, i, j][choice] for i, j in ((0, 0), (0, 1), (1, 0), (1, 1)))
-        e, f = ifs.translation[:, 0][choice], ifs.translation[:, 1][choice]
-        px, py = x[:, 0].copy(), x[:, 1].copy()
-        for step in range(burn_in + steps):
-            px, py = (a[step] * px + b[step] * py + e[step],
-                      c[step] * px + d[step] * py + f[step])
-            if step >= burn_in:
-                points[step - burn_in, :, 0] = px
-                points[step - burn_in, :, 1] = py
-        produced[:] = choice[burn_in:]
-    else:
-        for step in range(burn_in + steps):
-            k = choice[step]
-            x = np.einsum("cij,cj->ci", ifs.linear[k], x) + ifs.translation[k]
-            if step >= burn_in:
-                points[step - burn_in] = x
-                produced[step - burn_in] = k
-    # Interleave steps and chains so that any prefix of the result samples the whole attractor.
-    return points.reshape(-1, ifs.dimension)[:n_points], produced.reshape(-1)[:n_points]
-
-
-def attractor_bbox(ifs: IFS, *, n_points: int = 20000, seed: int = 0) -> np.ndarray:
-    """Axis-aligned bounding box of the attractor, (2, n): [min, max] (seeded chaos game)."""
-    points, _ = chaos_game(ifs, n_points, rng=np.random.default_rng(seed))
-    return np.stack([points.min(axis=0), points.max(axis=0)])

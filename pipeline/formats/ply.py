@@ -1,4 +1,7 @@
-"""Per-frame point data: the attractor of each frame's IFS as a PLY point cloud."""
+"""PLY point files: a frame's points (x y z float32) and the map that made each (uint8).
+
+Written by hand rather than through plyfile: one fixed binary layout, written atomically, and
+read back with one ``frombuffer`` (plyfile is what the tests check the files against)."""
 
 from __future__ import annotations
 
@@ -7,26 +10,10 @@ from pathlib import Path
 import numpy as np
 
 from .files import atomic_path
-from .ifs import IFS, chaos_game
 
-__all__ = ["frame_points", "write_ply", "read_ply", "PLY_DTYPE"]
+__all__ = ["write_ply", "read_ply", "PLY_DTYPE"]
 
 PLY_DTYPE = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("map", "u1")])
-
-
-def frame_points(ifs: IFS, count: int, *, seed: int) -> np.ndarray:
-    """``count`` attractor points of one frame as a PLY_DTYPE record array.
-
-    Every frame draws from a fresh generator seeded with the same ``seed``: the same random
-    words are applied to every frame's maps, so a point moves continuously from frame to frame
-    instead of jumping (no flicker), and the same config always gives the same points.
-    """
-    points, produced = chaos_game(ifs, count, rng=np.random.default_rng(seed))
-    records = np.zeros(count, dtype=PLY_DTYPE)
-    for axis, name in enumerate("xyz"[:min(3, ifs.dimension)]):
-        records[name] = points[:, axis]
-    records["map"] = produced
-    return records
 
 
 def write_ply(path: str | Path, records: np.ndarray) -> None:

@@ -1,0 +1,163 @@
+"""Frames: which ones (ranges, shards), rendering them here in parallel, and the per-group
+command that Make's generated frame rules run.
+
+Importing this module costs only the standard library: ``python -m pipeline render-frame``
+runs once per group of frames under ``make -j`` and must start fast (tqdm is imported where a
+progress bar is shown).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from pathlib import Path
+from typing import Iterable
+
+from ..formats.checkout import SCENES_DIR
+from ..formats.workspace import Workspace
+from ..tools.povray import FrameJob, RenderError, frame_job, render_frame
+
+__all__ = ["render_local", "parse_frame_range", "shard_frames", "render_frame_parser",
+           "render_frame_command"]
+
+
+def render_local(jobs: Iterable[FrameJob], *, workers: int, threads: int, retries: int,
+                 progress: bool = True) -> tuple[int, list[RenderError]]:
+    """Render frames here, ``workers`` POV-Ray processes of ``threads`` threads at a time.
+
+    Every frame is attempted even when others fail; returns (frames rendered, errors).
+    Threads, not processes: each one only waits for its POV-Ray.
+    """
+    pending = [job for job in jobs if not job.is_fresh()]
+    errors: list[RenderError] = []
+    if not pending:
+        return 0, errors
+    rendered = 0
+    meter = _progress(len(pending)) if progress else None
+    try:
+        with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
+            futures = [pool.submit(render_frame, job, threads=threads, retries=retries)
+                       for job in pending]
+            for future in as_completed(futures):
+                try:
+                    if future.result() == "rendered":
+                        rendered += 1
+                except RenderError as exc:
+                    errors.append(exc)
+                if meter is not None:
+                    meter.update(1)
+    finally:
+        if meter is not None:
+            meter.close()
+    errors.sort(key=lambda e: e.frame)
+    return rendered, errors
+
+
+class _LogProgress:
+    """tqdm's progress line, written as a new line every tenth of the way (for logs)."""
+
+    def __init__(self, total: int):
+        import time
+        from tqdm import tqdm
+        self.total, self.done, self.last = total, 0, -1
+        self.started, self.clock, self.format = time.time(), time.time, tqdm.format_meter
+
+    def update(self, n: int) -> None:
+        self.done += n
+        tenth = 10 * self.done // self.total
+        if tenth != self.last:
+            self.last = tenth
+            line = self.format(self.done, self.total, self.clock() - self.started,
+                               prefix="render", unit="frame", ascii=True, ncols=80)
+            print(line, file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        pass
+
+
+def _progress(total: int):
+    """A live tqdm bar on a terminal; on a log, a line every 10%."""
+    if sys.stderr.isatty():
+        from tqdm import tqdm
+        return tqdm(total=total, desc="render", unit="frame", file=sys.stderr,
+                    dynamic_ncols=True)
+    return _LogProgress(total)
+
+
+def parse_frame_range(text: str, frames: int) -> list[int]:
+    """'A-B', 'A' or 'A,B,C-D' (inclusive, 0-based) -> sorted frame numbers."""
+    chosen: set[int] = set()
+    if not text.replace(",", "").strip():
+        raise ValueError(f"--frames: must look like A-B or A,B (0-based), got {text!r}")
+    for part in text.split(","):
+        part = part.strip()
+        if not part:
+            continue
+        low, _, high = part.partition("-")
+        dash = "-" in part
+        if not low.isdigit() or (dash and not high.isdigit()):
+            raise ValueError(f"--frames: must look like A-B or A,B (0-based), got {text!r}")
+        a, b = int(low), int(high) if high else int(low)
+        if a > b or b >= frames:
+            raise ValueError(f"--frames: {part} is outside 0-{frames - 1}")
+        chosen.update(range(a, b + 1))
+    return sorted(chosen)
+
+
+def shard_frames(frames: list[int], index: int, count: int) -> list[int]:
+    """The ``index``-th of ``count`` disjoint, balanced subsets (sizes differ by at most 1)."""
+    return frames[index::count]
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, status 2, like every other bad input
+        self.exit(2, f"{self.prog}: {message}\n")
+
+
+def render_frame_parser() -> argparse.ArgumentParser:
+    """``render-frame``'s arguments: everything a frame needs, written by the Make plan."""
+    sub = _Parser(prog="python -m pipeline render-frame",
+                  description="render frames of an already planned config (for make)")
+    sub.add_argument("root", help="the config's output folder, OUTPUT/NAME")
+    sub.add_argument("frames", nargs="+", help="frame numbers")
+    sub.add_argument("--style", required=True, help="the config's style")
+    sub.add_argument("--width", type=int, required=True)
+    sub.add_argument("--height", type=int, required=True)
+    sub.add_argument("--quality", type=int, required=True)
+    sub.add_argument("--antialias", type=float, required=True)
+    sub.add_argument("--threads", type=int, required=True, help="POV-Ray threads")
+    sub.add_argument("--retries", type=int, required=True,
+                     help="further attempts after a failure")
+    sub.add_argument("--stage-digest", required=True,
+                     help="the render stage's digest (settings, styles, code)")
+    return sub
+
+
+def render_frame_command(argv: list[str]) -> int:
+    """``python -m pipeline render-frame OUTPUT/NAME N [N ...] ...``: frames for Make's rules.
+
+    Touches a frame that is already fresh so that Make, which compares times, agrees that it
+    is done.  Every frame is attempted; the exit status is 1 when any failed.
+    """
+    args = render_frame_parser().parse_args(argv)
+    bad = [f for f in args.frames if not f.isdigit()]
+    if bad:
+        print(f"error: render-frame: frames must be numbers, got {bad!r}", file=sys.stderr)
+        return 2
+    root = Path(args.root)
+    ws = Workspace(root.parent, root.name)
+    settings = {"width": args.width, "height": args.height, "quality": args.quality,
+                "antialias": args.antialias}
+    status = 0
+    for frame in args.frames:
+        job = frame_job(ws, int(frame), style=args.style, settings=settings,
+                        stage_digest=args.stage_digest, scenes_dir=SCENES_DIR)
+        try:
+            if render_frame(job, threads=args.threads, retries=args.retries) == "skipped":
+                os.utime(job.png)
+        except RenderError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            status = 1
+    return status

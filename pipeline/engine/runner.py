@@ -1,0 +1,167 @@
+"""Bringing one config's stages up to date in this process, as the stage table says.
+
+``Pipeline(config, output).update("movie")`` brings every stage before the movie up to date
+first, then the movie; each stage runs only when its key changed or its outputs are missing,
+under its lock, and writes its stamp last.  The stage functions receive the pipeline itself:
+its ``config``, its workspace ``ws``, the morph ``family`` and ``say``.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+from ..formats.checkout import SCENES_DIR
+from ..formats.config import MorphConfig
+from ..formats.errors import StageFailed
+from ..formats.files import read_text_or_none, write_atomic
+from ..formats.workspace import Workspace
+from ..maths.morph import MorphFamily, build_morph
+from ..maths.parallel import usable_cores
+from ..stages.graph import Stage, stage
+from ..tools.povray import FrameJob, frame_job
+from .frames import render_local
+from .keys import digest, is_fresh, key_documents, locked, write_key_files
+
+__all__ = ["Pipeline", "stage_function"]
+
+
+def stage_function(s: Stage) -> Callable[..., Any]:
+    """The function the table names for ``s`` ('module:function'), imported on first use."""
+    module, _, name = s.run.partition(":")
+    return getattr(importlib.import_module(module), name)
+
+
+class Pipeline:
+    """One config's stages over one output folder."""
+
+    def __init__(self, config: MorphConfig, output: str | Path = "output", *, quiet=False):
+        self.config = config
+        self.ws = Workspace(output, config.name)
+        self.keys = key_documents(config.value)
+        self.digests = {name: digest(doc) for name, doc in self.keys.items()}
+        self.quiet = quiet
+        self._family: MorphFamily | None = None
+        self._keys_written = False
+
+    # --- what the stage functions use ------------------------------------------------------
+    def say(self, message: str) -> None:
+        if not self.quiet:
+            print(f"{self.config.name}: {message}", file=sys.stderr, flush=True)
+
+    def warn(self, message: str) -> None:
+        print(f"warning: {message}", file=sys.stderr, flush=True)
+
+    @property
+    def family(self) -> MorphFamily:
+        if self._family is None:
+            c = self.config
+            self._family = build_morph(c.initial, c.final, correspondence=c.correspondence_list(),
+                                       extra_turns=c.extra_turns, name=c.name)
+        return self._family
+
+    @property
+    def frames(self) -> int:
+        return self.config.frames
+
+    # --- bringing stages up to date --------------------------------------------------------
+    def write_keys(self) -> None:
+        """keys/STAGE.json for every stage, once per process (only those that changed)."""
+        if not self._keys_written:
+            write_key_files(self.ws, self.keys)
+            self._keys_written = True
+
+    def stage_digest(self, name: str) -> str:
+        """What ``name``'s stamp must hold to be fresh.
+
+        A stage after a per-frame stage depends on what each frame was made from, which only
+        the frames' own stamps know.
+        """
+        s = stage(name)
+        frames = [read_text_or_none(job.stamp) for up in s.after if stage(up).per_frame
+                  for job in self.frame_jobs()]
+        if not frames:
+            return self.digests[name]
+        return digest({"stage": self.digests[name], "frames": frames})
+
+    def is_fresh(self, name: str) -> bool:
+        return is_fresh(self.ws, stage(name), self.stage_digest(name), self.frames)
+
+    def update(self, name: str, frames: list[int] | None = None, **options: Any) -> int:
+        """Bring ``name`` and every stage before it up to date.
+
+        For the per-frame stage, ``frames`` (default: all) and the render ``options`` of
+        :meth:`render_frames`; returns the number of frames rendered (0 for other stages).
+        """
+        s = stage(name)
+        self.write_keys()
+        for up in s.after:
+            self.update(up)
+        if s.per_frame:
+            return self.render_frames(frames, **options)
+        if self.is_fresh(name):
+            return 0
+        # Several processes may work on one config at once (array tasks, two `make`s): the
+        # first to take the lock computes, and the others find the stage fresh once they get it.
+        with locked(self.ws, name):
+            if not self.is_fresh(name):
+                stage_function(s)(self)
+                write_atomic(self.ws.stamp(name), self.stage_digest(name))
+        return 0
+
+    # --- the per-frame stage ---------------------------------------------------------------
+    def render_settings(self) -> dict:
+        r = self.config.render
+        return {"width": r.width, "height": r.height, "quality": r.quality,
+                "antialias": r.antialias}
+
+    def frame_jobs(self, frames: list[int] | None = None) -> list[FrameJob]:
+        chosen = range(self.frames) if frames is None else frames
+        settings = self.render_settings()
+        return [frame_job(self.ws, k, style=self.config.style, settings=settings,
+                          stage_digest=self.digests["render"], scenes_dir=SCENES_DIR)
+                for k in chosen]
+
+    def render_frames(self, frames: list[int] | None = None, *, workers: int | None = None,
+                      threads: int | None = None, progress: bool = True,
+                      executor: str | None = None, address: str | None = None) -> int:
+        """Render the chosen frames that are not fresh; returns how many were rendered.
+
+        ``executor`` 'local' renders with a pool of POV-Ray processes here; 'dask' submits the
+        frames to the Dask scheduler at ``address`` or, without one, to workers that
+        dask-jobqueue starts on SLURM (the ``cluster`` settings).
+        """
+        settings = self.config.render
+        threads = threads or settings.threads
+        executor = executor or settings.executor
+        address = address or settings.address
+        started = time.time()
+        jobs = self.frame_jobs(frames)
+        if executor == "dask":
+            from ..tools.dask import render_on_dask
+            try:
+                rendered, errors = render_on_dask(jobs, address=address,
+                                                  cluster_settings=self.config.value("cluster"),
+                                                  threads=threads, retries=settings.retries)
+            except (OSError, TimeoutError) as exc:
+                raise StageFailed(f"Dask scheduler {address or '(SLURM)'} cannot be reached: "
+                                  f"{exc}") from None
+            where = f"dask at {address}" if address else "dask on SLURM"
+        else:
+            # workers x POV-Ray threads <= cores
+            workers = workers or settings.workers or max(1, usable_cores() // threads)
+            rendered, errors = render_local(jobs, workers=workers, threads=threads,
+                                            retries=settings.retries,
+                                            progress=progress and not self.quiet)
+            where = f"{workers} workers x {threads} threads"
+        if rendered:
+            self.say(f"render: {rendered} frames in {time.time() - started:.1f} s ({where})")
+        if errors:
+            for error in errors:
+                print(f"error: {error}", file=sys.stderr, flush=True)
+            raise StageFailed(f"{len(errors)} frame(s) failed: "
+                              + ", ".join(str(e.frame) for e in errors))
+        return rendered

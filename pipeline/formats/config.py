@@ -1,0 +1,376 @@
+"""Morph configs: one typed model that holds every default and every rule, validated at load.
+
+A config ``configs/NAME.yaml``::
+
+    name: cloud                      # a plain identifier; outputs go to OUTPUT/NAME/
+    initial: ifs/cloud-cumulus.yaml  # an IFS file (relative to the config's folder, then to
+    final: ifs/cloud-stratus.yaml    #   configs/), or an inline IFS mapping
+    correspondence: auto             # or [j_0, j_1, ...]: initial map k becomes final map j_k
+    extra_turns: 0                   # whole turns added to every rotation (2-D)
+    frames: 96
+    fps: 24
+    seed: 1
+    style: cloud                     # cloud | tree | points
+    points: {count: 30000}
+    locus: {resolution: 64, tolerance: 0.005}
+    path: {mode: connected, ease: true}
+    render: {width: 480, height: 270, quality: 9, antialias: 0, threads: 1, workers: 0,
+             retries: 3, executor: local, address: null}   # executor: local | dask
+    cluster: {queue: null, cores: 2, memory: 4GB, walltime: "01:00:00", jobs: 4}  # SLURM
+    movie: {crf: 18, contact_columns: 6}
+
+Each section is a frozen dataclass below; each field's default and rule sit together in its
+``setting(...)``, and nothing else in the package repeats them (the command line's flags check
+their values with :func:`check_setting`).  Every rule is checked when the file is loaded; an
+error names the file, the key path and the rule (``configs/cloud.yaml: render.width: must be
+an even integer >= 16 and <= 16384, got 641``).  A loaded config is read as attributes:
+``config.render.width``, ``config.frames``; ``config.initial`` and ``config.final`` are the
+loaded IFS.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+from ..maths.connectivity import DEFAULT_TOLERANCE
+from ..maths.ifs import IFS
+from .checkout import CONFIG_DIR
+from .errors import InputError
+from .ifs_file import NAME_PATTERN, ifs_to_document, load_ifs, load_yaml, parse_ifs
+
+__all__ = [
+    "STYLES",
+    "Settings",
+    "RenderSettings",
+    "MorphConfig",
+    "load_config",
+    "resolve_config_path",
+    "check_setting",
+]
+
+STYLES = ("cloud", "tree", "points")
+SCHEDULER_ADDRESS = r"(tcp|tls|inproc|ucx)://\S+"
+
+Rule = Callable[[Any], "str | None"]
+
+
+# --- rules: each returns None when a value is fine, else the rule it breaks ----------------
+
+def _integer(low: int, high: int | None = None, *, even: bool = False) -> Rule:
+    kind = "an even integer" if even else "an integer"
+    rule = f"must be {kind} >= {low}" + (f" and <= {high}" if high is not None else "")
+
+    def check(value: Any) -> str | None:
+        if isinstance(value, bool) or not isinstance(value, int):
+            return rule
+        if value < low or (high is not None and value > high) or (even and value % 2):
+            return rule
+        return None
+    return check
+
+
+def _real(low: float, high: float, *, open_low: bool = False) -> Rule:
+    rule = f"must be a number {'>' if open_low else '>='} {low} and <= {high}"
+
+    def check(value: Any) -> str | None:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            return rule
+        if not (value > low if open_low else value >= low) or not value <= high:
+            return rule
+        return None
+    return check
+
+
+def _choice(*options: str) -> Rule:
+    def check(value: Any) -> str | None:
+        return None if value in options else f"must be one of {', '.join(options)}"
+    return check
+
+
+def _boolean(value: Any) -> str | None:
+    return None if isinstance(value, bool) else "must be true or false"
+
+
+def _identifier(value: Any) -> str | None:
+    if not isinstance(value, str) or not NAME_PATTERN.fullmatch(value) or "." in value:
+        return "must be a plain identifier (letters, digits, _ and -)"
+    return None
+
+
+def _optional_string(value: Any) -> str | None:
+    return None if value is None or isinstance(value, str) else "must be a string"
+
+
+def _ifs_reference(value: Any) -> str | None:
+    if isinstance(value, (str, dict)):
+        return None
+    return "must be a path to an IFS file or an inline IFS mapping"
+
+
+def _correspondence(value: Any) -> str | None:
+    if value == "auto":
+        return None
+    if (isinstance(value, list) and value
+            and all(isinstance(j, int) and not isinstance(j, bool) and j >= 0 for j in value)):
+        return None
+    return "must be 'auto' or a list of map indices [j_0, j_1, ...] (integers >= 0)"
+
+
+def _pattern(regex: str, rule: str, *, optional: bool = False) -> Rule:
+    compiled = re.compile(regex)
+
+    def check(value: Any) -> str | None:
+        if optional and value is None:
+            return None
+        if not isinstance(value, str) or not compiled.fullmatch(value):
+            return rule
+        return None
+    return check
+
+
+_REQUIRED: Any = object()
+
+
+def setting(default: Any, rule: Rule) -> Any:
+    """A config key: its default (or required) and its rule, in one place."""
+    return field(default=default, metadata={"rule": rule})
+
+
+def section(cls: type) -> Any:
+    """A nested mapping of keys, itself a dataclass of settings."""
+    return field(default_factory=cls, metadata={"section": cls})
+
+
+# --- the model ---------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class PointsSettings:
+    count: int = setting(30000, _integer(100, 5_000_000))
+
+
+@dataclass(frozen=True)
+class LocusSettings:
+    resolution: int = setting(64, _integer(4, 1024))
+    tolerance: float = setting(DEFAULT_TOLERANCE, _real(0.0, 0.05, open_low=True))
+
+
+@dataclass(frozen=True)
+class PathSettings:
+    mode: str = setting("connected", _choice("connected", "diagonal"))
+    ease: bool = setting(True, _boolean)
+
+
+@dataclass(frozen=True)
+class SceneSettings:
+    point_radius: float = setting(1.0, _real(0.05, 20.0))
+    cloud_thickness: float = setting(0.25, _real(0.01, 2.0))
+    # lit: single scattering of sun and sky written out as emitting media (fast);
+    # scattering: POV-Ray scattering media with media shadows (about 4x slower).
+    cloud_media: str = setting("lit", _choice("lit", "scattering"))
+
+
+@dataclass(frozen=True)
+class RenderSettings:
+    width: int = setting(480, _integer(16, 16384, even=True))
+    height: int = setting(270, _integer(16, 16384, even=True))
+    quality: int = setting(9, _integer(0, 11))
+    antialias: float = setting(0.0, _real(0.0, 3.0))
+    threads: int = setting(1, _integer(1, 256))
+    workers: int = setting(0, _integer(0, 1024))      # 0: as many as the cores allow
+    retries: int = setting(3, _integer(0, 20))
+    executor: str = setting("local", _choice("local", "dask"))
+    address: str | None = setting(None, _pattern(SCHEDULER_ADDRESS, "must be a scheduler "
+                                                 "address such as tcp://host:8786",
+                                                 optional=True))
+
+
+@dataclass(frozen=True)
+class ClusterSettings:
+    queue: str | None = setting(None, _pattern(r"[A-Za-z0-9_.-]+", "must be a partition name",
+                                               optional=True))
+    account: str | None = setting(None, _pattern(r"[A-Za-z0-9_.-]+", "must be an account name",
+                                                 optional=True))
+    cores: int = setting(2, _integer(1, 1024))
+    memory: str = setting("4GB", _pattern(r"[0-9]+(MB|GB)", "must look like 4GB or 500MB"))
+    walltime: str = setting("01:00:00", _pattern(r"[0-9]{1,3}:[0-5][0-9]:[0-5][0-9]",
+                                                 "must look like HH:MM:SS"))
+    jobs: int = setting(4, _integer(1, 10000))
+
+
+@dataclass(frozen=True)
+class MovieSettings:
+    crf: int = setting(18, _integer(0, 51))
+    contact_columns: int = setting(6, _integer(1, 32))
+    contact_frames: int = setting(24, _integer(1, 400))
+
+
+@dataclass(frozen=True)
+class Settings:
+    """A config document as written, validated, with every default filled in."""
+
+    name: str = setting(_REQUIRED, _identifier)
+    description: str | None = setting(None, _optional_string)
+    initial: str | dict = setting(_REQUIRED, _ifs_reference)
+    final: str | dict = setting(_REQUIRED, _ifs_reference)
+    correspondence: str | list = setting("auto", _correspondence)
+    extra_turns: int = setting(0, _integer(-8, 8))
+    frames: int = setting(96, _integer(2, 100000))
+    fps: int = setting(24, _integer(1, 240))
+    seed: int = setting(0, _integer(0, 2**32 - 1))
+    style: str = setting("points", _choice(*STYLES))
+    points: PointsSettings = section(PointsSettings)
+    locus: LocusSettings = section(LocusSettings)
+    path: PathSettings = section(PathSettings)
+    scene: SceneSettings = section(SceneSettings)
+    render: RenderSettings = section(RenderSettings)
+    cluster: ClusterSettings = section(ClusterSettings)
+    movie: MovieSettings = section(MovieSettings)
+
+
+def _validate(doc: dict, cls: type, origin: str, prefix: str = "") -> Any:
+    """``cls(**doc)`` after checking every key of ``doc`` against ``cls``'s fields."""
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    for key in doc:
+        if key not in fields:
+            hint = difflib.get_close_matches(str(key), list(fields), n=1)
+            did_you_mean = f" (did you mean '{prefix}{hint[0]}'?)" if hint else ""
+            raise InputError(origin, f"{prefix}{key}",
+                             f"unknown key{did_you_mean}; allowed: {', '.join(fields)}")
+    values = {}
+    for key, spec in fields.items():
+        path = f"{prefix}{key}"
+        if "section" in spec.metadata:
+            part = doc.get(key)
+            part = {} if part is None else part
+            if not isinstance(part, dict):
+                raise InputError(origin, path, "must be a mapping", part)
+            values[key] = _validate(part, spec.metadata["section"], origin, f"{path}.")
+        elif key not in doc:
+            if spec.default is _REQUIRED:
+                raise InputError(origin, path, "is required")
+        else:
+            problem = spec.metadata["rule"](doc[key])
+            if problem:
+                raise InputError(origin, path, problem, doc[key])
+            values[key] = doc[key]
+    return cls(**values)
+
+
+def check_setting(key: str, value: Any, *, origin: str, shown_as: str) -> Any:
+    """Check ``value`` by the rule of config key ``key`` ('render.workers'); returns it.
+
+    For command-line flags that set what a config key sets: one rule for both.
+    """
+    cls: type = Settings
+    *sections, leaf = key.split(".")
+    for name in sections:
+        cls = {f.name: f for f in dataclasses.fields(cls)}[name].metadata["section"]
+    problem = {f.name: f for f in dataclasses.fields(cls)}[leaf].metadata["rule"](value)
+    if problem:
+        raise InputError(origin, shown_as, problem, value)
+    return value
+
+
+@dataclass(frozen=True, eq=False)
+class MorphConfig:
+    """A validated config: its file, its settings, and the two IFS it morphs between.
+
+    Any other attribute reads the settings: ``config.frames``, ``config.render.width``,
+    ``config.path.mode`` (the path section; the config's own file is ``config.file``).
+    """
+
+    file: Path
+    settings: Settings
+    initial: IFS
+    final: IFS
+
+    def __getattr__(self, name: str) -> Any:
+        # Only reached for names that are not fields: the settings' keys.
+        if name.startswith("__"):
+            raise AttributeError(name)
+        return getattr(self.settings, name)
+
+    def correspondence_list(self) -> list[int] | None:
+        value = self.settings.correspondence
+        return None if value == "auto" else list(value)
+
+    def value(self, key: str) -> Any:
+        """The JSON-able value of a key path ('render.width', 'locus', 'initial').
+
+        An IFS is given as its document (its maps, not its file name), so that what a stage
+        depends on is the maps themselves.
+        """
+        value: Any = self
+        for name in key.split("."):
+            value = getattr(value, name)
+        if isinstance(value, IFS):
+            return ifs_to_document(value)
+        if dataclasses.is_dataclass(value):
+            return dataclasses.asdict(value)
+        return value
+
+
+def resolve_config_path(argument: str | Path) -> Path:
+    """A config given as a path, or as a name in ``configs/`` (with or without ``.yaml``)."""
+    path = Path(argument)
+    candidates = [path, CONFIG_DIR / path, CONFIG_DIR / f"{path}.yaml"]
+    for candidate in candidates:
+        if candidate.is_file():
+            return candidate
+    raise InputError(argument, None, f"config not found (looked in . and {CONFIG_DIR})")
+
+
+def _load_ifs_reference(value: str | dict, config_path: Path, key: str) -> IFS:
+    origin = str(config_path)
+    if isinstance(value, dict):
+        try:
+            return parse_ifs(value, origin=origin, default_name=key)
+        except InputError as exc:
+            raise exc.under(key) from None
+    for base in (config_path.parent, CONFIG_DIR):
+        candidate = base / value
+        if candidate.is_file():
+            return load_ifs(candidate)
+    raise InputError(origin, key, f"IFS file not found (relative to {config_path.parent} or "
+                     f"{CONFIG_DIR})", value)
+
+
+def load_config(argument: str | Path) -> MorphConfig:
+    """Load, validate and complete a morph config (see the module docstring)."""
+    path = resolve_config_path(argument)
+    doc = load_yaml(path)
+    origin = str(path)
+    if doc is None:
+        raise InputError(origin, None, "is empty: a config needs name, initial and final")
+    if not isinstance(doc, dict):
+        raise InputError(origin, None, "must be a mapping of keys", type(doc).__name__)
+    settings = _validate(doc, Settings, origin)
+    initial = _load_ifs_reference(settings.initial, path, "initial")
+    final = _load_ifs_reference(settings.final, path, "final")
+    if initial.dimension != final.dimension:
+        raise InputError(origin, "final", f"IFS dimensions differ: initial is "
+                         f"{initial.dimension}-D, final is {final.dimension}-D")
+    if settings.extra_turns and initial.dimension != 2:
+        raise InputError(origin, "extra_turns", "whole turns are defined for 2-D IFS only",
+                         settings.extra_turns)
+    corr = settings.correspondence
+    if corr != "auto":
+        n0, n1 = initial.n_maps, final.n_maps
+        if len(corr) != n0:
+            raise InputError(origin, "correspondence", f"must have one entry per initial map "
+                             f"({n0})", corr)
+        if max(corr) >= n1:
+            raise InputError(origin, "correspondence", f"indices must be < {n1}, the number "
+                             "of final maps", corr)
+        if n0 <= n1 and len(set(corr)) != n0:
+            raise InputError(origin, "correspondence", "must not repeat an index when the "
+                             "initial IFS has no more maps than the final", corr)
+        if n0 >= n1 and set(corr) != set(range(n1)):
+            raise InputError(origin, "correspondence", f"must use every final map 0..{n1 - 1}",
+                             corr)
+    return MorphConfig(file=path, settings=settings, initial=initial, final=final)

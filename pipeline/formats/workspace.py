@@ -1,0 +1,72 @@
+"""Where one config's files live under OUTPUT/NAME/: the one place that names them.
+
+Standard library only: the per-frame render command and the Make plan step import it and must
+start fast.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+__all__ = ["Workspace", "frame_name", "DATA_SUFFIX"]
+
+# The data file a style's scene reads beside its .pov: a df3 density for clouds, sphere unions
+# otherwise.
+DATA_SUFFIX = {"cloud": ".df3", "tree": ".spheres.inc", "points": ".spheres.inc"}
+
+
+def frame_name(frame: int) -> str:
+    """``frame_NNNN``, the stem of every per-frame file."""
+    return f"frame_{frame:04d}"
+
+
+class Workspace:
+    """The files of one config under OUTPUT/NAME/."""
+
+    def __init__(self, output: str | Path, name: str):
+        # Absolute: POV-Ray runs inside the scenes folder, and Make and cluster jobs may start
+        # elsewhere; a relative output path would point somewhere else for them.
+        self.root = Path(output).resolve() / name
+        self.keys = self.root / "keys"
+        self.stamps = self.root / ".stamps"
+        self.locks = self.root / ".locks"
+        self.locus_npz = self.root / "locus.npz"
+        self.locus_png = self.root / "locus.png"
+        self.path_csv = self.root / "path.csv"
+        self.ifs_dir = self.root / "ifs"
+        self.points_dir = self.root / "points"
+        self.scenes_dir = self.root / "scenes"
+        self.frames_dir = self.root / "frames"
+        self.logs_dir = self.root / "logs"
+        self.movie = self.root / f"{name}.mp4"
+        self.contact = self.root / "contact.png"
+        self.bounds = self.points_dir / "bounds.npz"
+
+    def stamp(self, stage: str) -> Path:
+        """Written last by a finished stage: the digest of what it was computed from."""
+        return self.stamps / f"{stage}.key"
+
+    def key_file(self, stage: str) -> Path:
+        """The stage's inputs as JSON, rewritten only when they change (Make's prerequisite)."""
+        return self.keys / f"{stage}.json"
+
+    def frame_stamp(self, frame: int) -> Path:
+        return self.stamps / "frames" / f"{frame_name(frame)}.key"
+
+    def frame_ifs(self, frame: int) -> Path:
+        return self.ifs_dir / f"{frame_name(frame)}.yaml"
+
+    def frame_ply(self, frame: int) -> Path:
+        return self.points_dir / f"{frame_name(frame)}.ply"
+
+    def frame_pov(self, frame: int) -> Path:
+        return self.scenes_dir / f"{frame_name(frame)}.pov"
+
+    def frame_data(self, frame: int, style: str) -> Path:
+        return self.scenes_dir / f"{frame_name(frame)}{DATA_SUFFIX[style]}"
+
+    def frame_png(self, frame: int) -> Path:
+        return self.frames_dir / f"{frame_name(frame)}.png"
+
+    def frame_log(self, frame: int) -> Path:
+        return self.logs_dir / f"{frame_name(frame)}.log"

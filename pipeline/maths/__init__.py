@@ -1,0 +1,8 @@
+"""The mathematical core: arrays and dataclasses in, arrays and dataclasses out.
+
+``ifs`` (the model, the chaos game), ``polar`` (polar decomposition), ``morph`` (the family
+T(u, v)), ``connectivity`` (Hata's criterion, certified), ``locus`` (verdicts over a grid of
+(u, v)), ``path`` (a connected route through it) and ``parallel`` (interleaved work on the
+cores).  Nothing here imports a file format, an image or plotting library, a subprocess or a
+cluster library, or any other floor of the package (a test checks it).
+"""

@@ -1,0 +1,73 @@
+"""The cloud style's data: a smooth 3-D density from a frame's points, as a POV-Ray df3 file."""
+
+from __future__ import annotations
+
+import struct
+
+import numpy as np
+
+__all__ = ["cloud_density", "df3_bytes", "density_shape", "DENSITY_LONG_AXIS"]
+
+# The df3 grid: cells along the longer side of the picture, and through the cloud's depth.
+DENSITY_LONG_AXIS = 128
+DENSITY_DEPTH = 32
+
+
+def cloud_density(records: np.ndarray, box: np.ndarray, dimension: int,
+                  *, shape: tuple[int, int, int]) -> np.ndarray:
+    """A smooth 3-D density (nz, ny, nx) in [0, 1] from the frame's points, over ``box``.
+
+    A 2-D attractor becomes a cloud by a rounded thickness: the blurred point density d(x, y)
+    sets both how opaque a column is and how tall it swells in z (h ~ sqrt d), so dense parts
+    billow and thin parts stay wispy.  A 3-D attractor is simply histogrammed and blurred.
+    """
+    from scipy.ndimage import gaussian_filter, gaussian_filter1d  # imported where used
+    nz, ny, nx = shape
+    low, high = box
+    if dimension >= 3:
+        hist, _ = np.histogramdd(
+            np.stack([records["z"], records["y"], records["x"]], axis=1),
+            bins=(nz, ny, nx), range=[(low[2], high[2]), (low[1], high[1]), (low[0], high[0])])
+        density = gaussian_filter(hist, 1.2)
+        return _normalise(density)
+    column = _normalise(gaussian_filter(_histogram2d(records, box, nx, ny), 1.75))
+    z = np.linspace(-1.0, 1.0, nz)[:, None, None]
+    height = np.sqrt(column)[None]                     # relative half-thickness of each column
+    profile = np.clip(1.0 - (z / np.maximum(height, 1e-6)) ** 2, 0.0, 1.0)
+    volume = profile * np.sqrt(column)[None]
+    # The columns are already smooth across; soften the profile's edge in depth only.
+    return np.clip(gaussian_filter1d(volume, 1.0, axis=0), 0.0, 1.0)
+
+
+def _histogram2d(records: np.ndarray, box: np.ndarray, nx: int, ny: int) -> np.ndarray:
+    """Point counts on an (ny, nx) grid over the box (points outside are dropped)."""
+    low, high = box
+    ix = np.floor((records["x"] - low[0]) * (nx / (high[0] - low[0]))).astype(np.int64)
+    iy = np.floor((records["y"] - low[1]) * (ny / (high[1] - low[1]))).astype(np.int64)
+    keep = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
+    counts = np.bincount(iy[keep] * nx + ix[keep], minlength=nx * ny)
+    return counts.reshape(ny, nx).astype(np.float64)
+
+
+def _normalise(density: np.ndarray) -> np.ndarray:
+    positive = density[density > 0]
+    if positive.size == 0:
+        return density
+    # A high percentile rather than the maximum: one dense spot (a fixed point where pieces
+    # overlap) must not make the rest of the cloud faint.
+    top = np.percentile(positive, 99.0)
+    return np.clip(density / max(top, 1e-12), 0.0, 1.0)
+
+
+def df3_bytes(density: np.ndarray) -> bytes:
+    """POV-Ray df3: three big-endian uint16 sizes (x, y, z), then uint8 values, x fastest."""
+    nz, ny, nx = density.shape
+    values = np.clip(np.rint(density * 255.0), 0, 255).astype(np.uint8)
+    return struct.pack(">HHH", nx, ny, nz) + np.ascontiguousarray(values).tobytes()
+
+
+def density_shape(box: np.ndarray) -> tuple[int, int, int]:
+    """(nz, ny, nx) for a box: DENSITY_LONG_AXIS cells along its longer side."""
+    width, height = box[1, 0] - box[0, 0], box[1, 1] - box[0, 1]
+    scale = DENSITY_LONG_AXIS / max(width, height)
+    return (DENSITY_DEPTH, max(8, int(round(height * scale))), max(8, int(round(width * scale))))

@@ -1,0 +1,42 @@
+"""Framing for the whole movie, and which pieces are trunks: numbers the styles read."""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["scene_bounds", "trunk_roles"]
+
+# A map whose smallest singular value is below this fraction of its largest is a trunk (bark).
+_TRUNK_THIN = 0.25
+
+
+def scene_bounds(boxes: np.ndarray, dimension: int, *, thickness: float) -> np.ndarray:
+    """Union of all frames' boxes (F, 2, 3) -> (2, 3), the framing for the whole movie.
+
+    A 2-D attractor is flat; it (and a 3-D one that is nearly flat) gets a depth of
+    ``thickness`` times its larger side so the camera and the cloud's density box have room
+    in z.
+    """
+    low, high = boxes[:, 0].min(axis=0), boxes[:, 1].max(axis=0)
+    half = 0.5 * thickness * max(high[0] - low[0], high[1] - low[1], 1e-9)
+    if dimension == 2:
+        low[2], high[2] = -half, half
+    elif high[2] - low[2] < half:
+        # A 3-D attractor that is (nearly) flat in z gets the same room as a 2-D one.
+        middle = 0.5 * (low[2] + high[2])
+        low[2], high[2] = middle - half, middle + half
+    return np.stack([low, high])
+
+
+def trunk_roles(linear: np.ndarray) -> np.ndarray:
+    """Per map, 1 for an ordinary piece and down to 0 for a trunk or stem.
+
+    A trunk is a thin piece: its map squeezes one direction much more than the other (the
+    fern's stem has singular values 0.16 and 0, the library tree's trunk 0.4 and 0.08).  The
+    role ramps from 0 at a singular-value ratio of ``_TRUNK_THIN`` to 1 at twice that, so it is
+    continuous in the maps: a piece that becomes a trunk during a morph turns from leaf to bark
+    gradually instead of switching colour between two frames.
+    """
+    sigma = np.linalg.svd(linear, compute_uv=False)
+    thinness = sigma[:, -1] / np.maximum(sigma[:, 0], 1e-300)
+    return np.clip((thinness - _TRUNK_THIN) / _TRUNK_THIN, 0.0, 1.0)

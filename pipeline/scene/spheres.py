@@ -1,0 +1,26 @@
+"""The tree and points styles' data: a frame's points as unions of spheres, one per map."""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["spheres_inc"]
+
+
+def spheres_inc(records: np.ndarray, n_maps: int, dimension: int = 2) -> str:
+    """The frame's points as one union of spheres per map (``Piece[k]``), radius PointRadius."""
+    sizes = np.bincount(records["map"], minlength=n_maps)[:n_maps]
+    parts = [f"#declare PieceSize = array[{n_maps}] {{" + ", ".join(map(str, sizes)) + "};",
+             f"#declare Piece = array[{n_maps}];"]
+    axes = ("x", "y", "z") if dimension >= 3 else ("x", "y")
+    # One formatting operation for the whole piece: some ten times faster than a loop.
+    template = "sphere{<%.6g,%.6g,%.6g>,PointRadius}\n" if dimension >= 3 \
+        else "sphere{<%.6g,%.6g,0>,PointRadius}\n"
+    for k in range(n_maps):
+        if sizes[k] == 0:
+            continue
+        mine = records[records["map"] == k]
+        coords = np.stack([mine[a] for a in axes], axis=1).astype(np.float64)
+        body = (template * len(coords)) % tuple(coords.ravel().tolist())
+        parts.append(f"#declare Piece[{k}] = union {{\n{body}}};")
+    return "\n".join(parts) + "\n"

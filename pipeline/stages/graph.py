@@ -1,0 +1,103 @@
+"""The stage graph, declared once.
+
+Every stage of a film is one :class:`Stage` in :data:`STAGES`: its name, what it depends on
+(upstream stages, config keys, files of the checkout), what it writes under OUTPUT/NAME/, and
+the function that computes it.  Everything else is derived from this table by
+``pipeline.engine``: the stage keys and stamps (freshness), the locks, the per-config Make
+include (its rules and goals), ``plan``, the stage commands of the command line, and
+``python -m pipeline stages``.  The code of a stage is part of its inputs: the source of the
+module that holds its function, and of every module of this package that it imports, is hashed
+into its key, so a change to that code makes the stage and everything after it stale.
+
+Adding a stage is one declaration here and one function in a module of its own.
+
+Standard library only: the Make plan step and the per-frame render command read this table.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+__all__ = ["Stage", "STAGES", "stage", "upstream", "downstream"]
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One stage of the film."""
+
+    name: str
+    doc: str
+    """What it computes, in one line (help texts)."""
+    run: str
+    """'module:function' that computes it: ``function(run)`` for a whole stage, or
+    ``function(job, ...)`` for one frame of a per-frame stage."""
+    after: tuple[str, ...] = ()
+    """Upstream stages: brought up to date first; their digests are part of this one's key."""
+    config: tuple[str, ...] = ()
+    """Config keys it reads ('render.width', a whole section 'locus', an IFS 'initial')."""
+    files: tuple[str, ...] = ()
+    """Files of the checkout it reads (globs relative to the checkout: POV-Ray's styles)."""
+    writes: tuple[str, ...] = ()
+    """Its outputs under OUTPUT/NAME/ ('{frame}' is frame_NNNN, '{name}' the config's name)."""
+    per_frame: bool = False
+    """One job per frame, each keyed by the content of that frame's input files rather than by
+    the upstream digests: a frame whose scene did not change is not rendered again."""
+    goal: str = ""
+    """Its Make goal (default: the name; its command-line verb is always the name)."""
+
+    @property
+    def make_goal(self) -> str:
+        return self.goal or self.name
+
+
+STAGES: tuple[Stage, ...] = (
+    Stage("locus", "compute the connectedness locus (locus.npz)",
+          run="pipeline.stages.locus:compute_locus",
+          config=("initial", "final", "correspondence", "extra_turns", "locus"),
+          writes=("locus.npz",)),
+    Stage("path", "plan the connected path (path.csv, locus.png, ifs/frame_NNNN.yaml)",
+          run="pipeline.stages.path:compute_path", after=("locus",),
+          config=("path", "frames"),
+          writes=("path.csv", "locus.png", "ifs/{frame}.yaml")),
+    Stage("points", "write per-frame point data (points/frame_NNNN.ply)",
+          run="pipeline.stages.points:compute_points", after=("path",),
+          config=("points", "seed"),
+          writes=("points/bounds.npz", "points/{frame}.ply")),
+    Stage("scenes", "write per-frame POV-Ray scenes (scenes/frame_NNNN.pov)",
+          run="pipeline.stages.scenes:compute_scenes", after=("points",),
+          config=("style", "scene", "seed"),
+          writes=("scenes/{frame}.pov",)),
+    Stage("render", "render frames with POV-Ray (frames/frame_NNNN.png)",
+          run="pipeline.tools.povray:render_frame", after=("scenes",),
+          config=("render.width", "render.height", "render.quality", "render.antialias"),
+          files=("scenes/*.inc",),
+          writes=("frames/{frame}.png", "logs/{frame}.log"),
+          per_frame=True, goal="frames"),
+    Stage("movie", "assemble the movie and the contact sheet (NAME.mp4, contact.png)",
+          run="pipeline.stages.movie:compute_movie", after=("render",),
+          config=("fps", "movie", "frames"),
+          writes=("{name}.mp4", "contact.png")),
+)
+
+_BY_NAME = {s.name: s for s in STAGES}
+
+
+def stage(name: str) -> Stage:
+    return _BY_NAME[name]
+
+
+def upstream(name: str) -> list[Stage]:
+    """Every stage ``name`` depends on, directly or not, in table order."""
+    seen: set[str] = set()
+    todo = list(stage(name).after)
+    while todo:
+        up = todo.pop()
+        if up not in seen:
+            seen.add(up)
+            todo.extend(stage(up).after)
+    return [s for s in STAGES if s.name in seen]
+
+
+def downstream(name: str) -> list[Stage]:
+    """Every stage that depends on ``name``, directly or not, in table order."""
+    return [s for s in STAGES if name in {u.name for u in upstream(s.name)}]

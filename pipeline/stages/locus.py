@@ -1,0 +1,26 @@
+"""The locus stage: connectedness of T(u, v) over the (u, v) grid, to locus.npz."""
+
+from __future__ import annotations
+
+import time
+from typing import TYPE_CHECKING
+
+from ..formats.locus_npz import write_locus
+from ..maths.locus import connectedness_locus
+
+if TYPE_CHECKING:
+    from ..engine.runner import Pipeline
+
+__all__ = ["compute_locus"]
+
+
+def compute_locus(run: "Pipeline") -> None:
+    settings = run.config.locus
+    started = time.time()
+    locus = connectedness_locus(run.family, resolution=settings.resolution,
+                                tolerance=settings.tolerance)
+    seconds = time.time() - started
+    write_locus(run.ws.locus_npz, locus)
+    run.say(f"locus {locus.connected.shape[1]} x {locus.connected.shape[0]}: "
+            f"{locus.connected.mean():.0%} connected, {seconds:.1f} s "
+            f"({locus.connected.size / max(seconds, 1e-9):.0f} cells/s)")

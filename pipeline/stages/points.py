@@ -1,0 +1,66 @@
+"""The points stage: each frame's attractor by the chaos game, to points/frame_NNNN.ply, and
+every frame's bounding box and trunk roles (for the scenes) to points/bounds.npz."""
+
+from __future__ import annotations
+
+import time
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..formats.bounds_npz import write_bounds
+from ..formats.path_csv import read_path
+from ..formats.ply import PLY_DTYPE, write_ply
+from ..maths.ifs import IFS, chaos_game
+from ..maths.parallel import interleaved_map
+from ..maths.path import PlannedPath
+from ..scene.framing import trunk_roles
+from .path import frame_ifs, frame_ifs_name
+
+if TYPE_CHECKING:
+    from ..engine.runner import Pipeline
+
+__all__ = ["compute_points", "frame_points"]
+
+
+def frame_points(ifs: IFS, count: int, *, seed: int) -> np.ndarray:
+    """``count`` attractor points of one frame as a PLY_DTYPE record array.
+
+    Every frame draws from a fresh generator seeded with the same ``seed``: the same random
+    words are applied to every frame's maps, so a point moves continuously from frame to frame
+    instead of jumping (no flicker), and the same config always gives the same points.
+    """
+    points, produced = chaos_game(ifs, count, rng=np.random.default_rng(seed))
+    records = np.zeros(count, dtype=PLY_DTYPE)
+    for axis, name in enumerate("xyz"[:min(3, ifs.dimension)]):
+        records[name] = points[:, axis]
+    records["map"] = produced
+    return records
+
+
+def _points_of_frames(frames: np.ndarray, run: "Pipeline", planned: PlannedPath):
+    config, family = run.config, run.family
+    boxes = np.empty((len(frames), 2, 3))
+    roles = np.empty((len(frames), family.n_maps))
+    for i, k in enumerate(frames):
+        ifs = frame_ifs(family, planned.u[k], planned.v[k], name=frame_ifs_name(config.name, k))
+        records = frame_points(ifs, config.points.count, seed=config.seed)
+        write_ply(run.ws.frame_ply(k), records)
+        xyz = np.stack([records["x"], records["y"], records["z"]], axis=1)
+        boxes[i] = [xyz.min(axis=0), xyz.max(axis=0)]
+        roles[i] = trunk_roles(ifs.linear)
+    return boxes, roles
+
+
+def compute_points(run: "Pipeline") -> None:
+    started = time.time()
+    planned = read_path(run.ws.path_csv)
+    frames = run.config.frames
+    boxes = np.empty((frames, 2, 3))
+    roles = np.empty((frames, run.family.n_maps))
+    # Frames are independent: one share per core, or all but one core would sit idle.
+    for share, (b, r) in interleaved_map(_points_of_frames, frames, run, planned):
+        boxes[share], roles[share] = b, r
+    write_bounds(run.ws.bounds, boxes, roles)
+    run.say(f"points: {frames} frames x {run.config.points.count} points, "
+            f"{time.time() - started:.1f} s")

@@ -1,0 +1,66 @@
+"""The scenes stage: each frame's .pov (numbers and the style's #include) and its data file
+(a df3 density for clouds, unions of spheres otherwise), framed once for the whole movie."""
+
+from __future__ import annotations
+
+import time
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..formats.bounds_npz import read_bounds
+from ..formats.files import write_if_changed
+from ..formats.ply import read_ply
+from ..maths.parallel import interleaved_map
+from ..scene.density import cloud_density, density_shape, df3_bytes
+from ..scene.framing import scene_bounds
+from ..scene.pov import frame_pov
+from ..scene.spheres import spheres_inc
+
+if TYPE_CHECKING:
+    from ..engine.runner import Pipeline
+
+__all__ = ["compute_scenes"]
+
+
+def _scenes_of_frames(frames: np.ndarray, run: "Pipeline", frame: dict) -> None:
+    config, ws = run.config, run.ws
+    dimension = config.initial.dimension
+    for k in frames:
+        data = ws.frame_data(k, config.style)
+        records = read_ply(ws.frame_ply(k))
+        if config.style == "cloud":
+            density = cloud_density(records, frame["density_box"], dimension,
+                                    shape=frame["shape"])
+            write_if_changed(data, df3_bytes(density))
+        else:
+            write_if_changed(data, spheres_inc(records, run.family.n_maps, dimension))
+        pov = frame_pov(frame=k, frames=config.frames, style=config.style, dimension=dimension,
+                        roles=frame["roles"][k], bounds=frame["bounds"],
+                        frame_box=frame["boxes"][k], seed=config.seed,
+                        point_radius=frame["radius"], data_file=data.name,
+                        density_box=frame["density_box"],
+                        scattering=config.scene.cloud_media == "scattering")
+        write_if_changed(ws.frame_pov(k), pov)
+
+
+def compute_scenes(run: "Pipeline") -> None:
+    started = time.time()
+    config = run.config
+    boxes, roles = read_bounds(run.ws.bounds)
+    bounds = scene_bounds(boxes, config.initial.dimension,
+                          thickness=config.scene.cloud_thickness)
+    extent = float(np.max((bounds[1] - bounds[0])[:2]))
+    # Spheres about as wide as the spacing of points spread over the picture's area.
+    radius = config.scene.point_radius * 0.45 * extent / np.sqrt(config.points.count)
+    density_box, shape = None, None
+    if config.style == "cloud":
+        margin = 0.08 * extent
+        density_box = bounds.copy()
+        density_box[0, :2] -= margin
+        density_box[1, :2] += margin
+        shape = density_shape(density_box)
+    interleaved_map(_scenes_of_frames, config.frames, run, dict(
+        roles=roles, bounds=bounds, boxes=boxes, radius=radius, density_box=density_box,
+        shape=shape))
+    run.say(f"scenes: {config.frames} frames ({config.style}), {time.time() - started:.1f} s")

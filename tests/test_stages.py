@@ -1,0 +1,111 @@
+"""The stage table is the one declaration: the command line, Make, the keys and the code
+trigger all follow it."""
+
+import json
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+from pipeline.cli import _parser
+from pipeline.engine.keys import key_documents
+from pipeline.engine.runner import stage_function
+from pipeline.formats.config import load_config
+from pipeline.stages.graph import STAGES, downstream, stage, upstream
+
+from .conftest import REPO
+
+CONFIG = REPO / "tests" / "configs" / "points-dragon.yaml"
+
+
+def test_every_stage_names_a_function_and_known_stages():
+    names = [s.name for s in STAGES]
+    assert len(set(names)) == len(names)
+    for s in STAGES:
+        assert callable(stage_function(s)), s.run
+        assert set(s.after) <= set(names[:names.index(s.name)]), f"{s.name} runs before {s.after}"
+        assert s.writes, f"{s.name} writes nothing"
+    assert [s.name for s in upstream("scenes")] == ["locus", "path", "points"]
+    assert [s.name for s in downstream("points")] == ["scenes", "render", "movie"]
+
+
+def test_every_config_key_a_stage_reads_exists():
+    config = load_config(CONFIG)
+    docs = key_documents(config.value)
+    assert list(docs) == [s.name for s in STAGES]
+    assert docs["render"]["config"]["render.width"] == config.render.width
+    assert docs["locus"]["config"]["initial"]["maps"]       # an IFS is keyed by its maps
+
+
+def test_the_command_line_has_one_command_per_stage():
+    commands = _parser()._subparsers._group_actions[0].choices
+    for s in STAGES:
+        assert s.name in commands, s.name
+        assert commands[s.name].description == s.doc
+
+
+def test_make_help_lists_every_stage_goal():
+    result = subprocess.run(["make", "help"], cwd=REPO, capture_output=True, text=True,
+                            check=True)
+    for s in STAGES:
+        assert f"  {s.make_goal} " in result.stdout, s.make_goal
+
+
+def test_the_make_include_has_a_goal_and_a_rule_per_stage(tmp_path):
+    include = tmp_path / "plan.mk"
+    subprocess.run([sys.executable, "-m", "pipeline", "plan", CONFIG, "--output", tmp_path,
+                    "--makefile", include, "--jobs", "2"], check=True)
+    text = include.read_text()
+    root = tmp_path / "points-dragon"
+    for s in STAGES:
+        assert f"\n{s.make_goal}: " in text, s.make_goal
+        if not s.per_frame:
+            assert f"\n{root}/.stamps/{s.name}.key: " in text, s.name
+    assert text.count("render-frame $(D)") == 8            # 4 groups per job, 2 jobs
+
+
+def _checkout_copy(tmp_path):
+    """The package, styles and configs in a folder of their own, to edit the code safely."""
+    copy = tmp_path / "checkout"
+    for part in ("pipeline", "scenes", "configs"):
+        shutil.copytree(REPO / part, copy / part, ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(REPO / "tests" / "configs", copy / "tests" / "configs")
+    return copy
+
+
+def _keys(copy, out):
+    # Run from the copy: `python -m` puts the working folder first on the path.
+    subprocess.run([sys.executable, "-m", "pipeline", "plan", "tests/configs/points-dragon.yaml",
+                    "--output", out], cwd=copy, check=True)
+    return {s.name: json.loads((out / "points-dragon" / "keys" / f"{s.name}.json").read_text())
+            for s in STAGES}
+
+
+@pytest.mark.parametrize("module, stale", [
+    ("maths/path.py", {"path", "points", "scenes"}),
+    ("scene/spheres.py", {"scenes"}),
+    ("tools/povray.py", {"render"}),
+])
+def test_editing_a_stages_code_makes_it_and_what_follows_stale(tmp_path, module, stale):
+    copy = _checkout_copy(tmp_path)
+    before = _keys(copy, tmp_path / "out")
+    source = copy / "pipeline" / module
+    source.write_text(source.read_text() + "\n# an edit\n")
+    after = _keys(copy, tmp_path / "out")
+    changed = {name for name in before if before[name] != after[name]}
+    # Frames are keyed by the content of their scenes, and the movie by the frames' own stamps
+    # at run time: an edit upstream reaches them only if it changes what they are made from.
+    assert changed == stale
+
+
+@pytest.mark.slow
+def test_a_missing_output_makes_its_stage_run_again(tmp_path):
+    out = tmp_path / "out"
+    run = lambda: subprocess.run(["make", "path", f"CONFIG={CONFIG}", f"OUTPUT={out}"],
+                                 cwd=REPO, capture_output=True, text=True, check=True)
+    run()
+    (out / "points-dragon" / "locus.png").unlink()
+    again = run()
+    assert "pipeline path " in again.stdout
+    assert (out / "points-dragon" / "locus.png").is_file()

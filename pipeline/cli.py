@@ -140,7 +140,7 @@ def _run(args: argparse.Namespace) -> int:
 
 def _render_arguments(config, args: argparse.Namespace) -> tuple[list[int], dict]:
     """The frames and render options a command line asks for, checked by the config's rules."""
-    from .engine.frames import parse_frame_range, shard_frames
+    from .engine.frames import parse_frame_range, parse_shard, shard_frames
     from .formats.config import check_setting
     from .formats.errors import InputError
     frames = list(range(config.frames))
@@ -148,11 +148,7 @@ def _render_arguments(config, args: argparse.Namespace) -> tuple[list[int], dict
         if args.frames is not None:
             frames = parse_frame_range(args.frames, config.frames)
         if args.shard is not None:
-            index, _, count = args.shard.partition("/")
-            if not (index.isdigit() and count.isdigit()) or int(count) < 1 \
-                    or int(index) >= int(count):
-                raise ValueError(f"--shard: must be I/N with 0 <= I < N, got {args.shard!r}")
-            frames = shard_frames(frames, int(index), int(count))
+            frames = shard_frames(frames, *parse_shard(args.shard))
     except ValueError as exc:
         raise InputError("command line", None, str(exc)) from None
     if args.workers is not None:

@@ -19,7 +19,7 @@ from ..formats.checkout import SCENES_DIR
 from ..formats.workspace import Workspace
 from ..tools.povray import FrameJob, RenderError, frame_job, render_frame
 
-__all__ = ["render_local", "parse_frame_range", "shard_frames", "render_frame_parser",
+__all__ = ["render_local", "parse_frame_range", "shard_frames", "parse_shard", "render_frame_parser",
            "render_frame_command"]
 
 
@@ -109,6 +109,14 @@ def parse_frame_range(text: str, frames: int) -> list[int]:
 def shard_frames(frames: list[int], index: int, count: int) -> list[int]:
     """The ``index``-th of ``count`` disjoint, balanced subsets (sizes differ by at most 1)."""
     return frames[index::count]
+
+
+def parse_shard(text: str) -> tuple[int, int]:
+    """'I/N' (0 <= I < N) -> (I, N)."""
+    index, _, count = text.partition("/")
+    if not (index.isdigit() and count.isdigit()) or int(count) < 1 or int(index) >= int(count):
+        raise ValueError(f"--shard: must be I/N with 0 <= I < N, got {text!r}")
+    return int(index), int(count)
 
 
 class _Parser(argparse.ArgumentParser):

@@ -123,7 +123,11 @@ def is_fresh(ws: Workspace, s: Stage, want: str, frames: int) -> bool:
 
 @contextlib.contextmanager
 def locked(ws: Workspace, name: str) -> Iterator[None]:
-    """An exclusive lock on OUTPUT/NAME/.locks/NAME.lock (flock: released if we die)."""
+    """An exclusive lock on OUTPUT/NAME/.locks/NAME.lock (flock: released if we die).
+
+    ``fcntl.flock`` by hand rather than a lock library: the kernel drops the lock of a killed
+    process, so a lock file left behind never blocks the next run.
+    """
     lock = ws.locks / f"{name}.lock"
     lock.parent.mkdir(parents=True, exist_ok=True)
     with open(lock, "a") as handle:

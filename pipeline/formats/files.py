@@ -2,7 +2,9 @@
 
 Every output is written to a temporary name in the same folder and renamed into place when
 complete (``os.replace`` is atomic on POSIX), and a stage records that it finished by writing
-its stamp last.
+its stamp last.  By hand rather than through a library: a dozen lines, and the temporary names
+must keep the extension that POV-Ray and ffmpeg look at and never match a glob for finished
+frames.
 """
 
 from __future__ import annotations

@@ -275,7 +275,7 @@ def _plan(config, output: str, makefile: str | None, jobs: int | None) -> int:
         r = config.render
         render_args = (f"--style {config.style} --width {r.width} --height {r.height} "
                        f"--quality {r.quality} --antialias {r.antialias} "
-                       f"--threads {r.threads} --retries {r.retries} "
+                       f"--threads {r.threads} --retries {r.retries} --timeout {r.timeout} "
                        f"--stage-digest {digests['render']}")
         write_if_changed(makefile, make_include(ws, frames=config.frames, digests=digests,
                                                 jobs=jobs or 1, render_args=render_args))

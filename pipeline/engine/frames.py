@@ -24,7 +24,7 @@ __all__ = ["render_local", "parse_frame_range", "shard_frames", "parse_shard", "
 
 
 def render_local(jobs: Iterable[FrameJob], *, workers: int, threads: int, retries: int,
-                 progress: bool = True) -> tuple[int, list[RenderError]]:
+                 timeout: float, progress: bool = True) -> tuple[int, list[RenderError]]:
     """Render frames here, ``workers`` POV-Ray processes of ``threads`` threads at a time.
 
     Every frame is attempted even when others fail; returns (frames rendered, errors).
@@ -38,8 +38,8 @@ def render_local(jobs: Iterable[FrameJob], *, workers: int, threads: int, retrie
     meter = _progress(len(pending)) if progress else None
     try:
         with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
-            futures = [pool.submit(render_frame, job, threads=threads, retries=retries)
-                       for job in pending]
+            futures = [pool.submit(render_frame, job, threads=threads, retries=retries,
+                                   timeout=timeout) for job in pending]
             for future in as_completed(futures):
                 try:
                     if future.result() == "rendered":
@@ -138,6 +138,8 @@ def render_frame_parser() -> argparse.ArgumentParser:
     sub.add_argument("--threads", type=int, required=True, help="POV-Ray threads")
     sub.add_argument("--retries", type=int, required=True,
                      help="further attempts after a failure")
+    sub.add_argument("--timeout", type=float, required=True,
+                     help="seconds one POV-Ray run may take (render.timeout)")
     sub.add_argument("--stage-digest", required=True,
                      help="the render stage's digest (settings, styles, code)")
     return sub
@@ -163,7 +165,8 @@ def render_frame_command(argv: list[str]) -> int:
         job = frame_job(ws, int(frame), style=args.style, settings=settings,
                         stage_digest=args.stage_digest, scenes_dir=SCENES_DIR)
         try:
-            if render_frame(job, threads=args.threads, retries=args.retries) == "skipped":
+            if render_frame(job, threads=args.threads, retries=args.retries,
+                            timeout=args.timeout) == "skipped":
                 os.utime(job.png)
         except RenderError as exc:
             print(f"error: {exc}", file=sys.stderr)

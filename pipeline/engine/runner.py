@@ -145,7 +145,8 @@ class Pipeline:
             try:
                 rendered, errors = render_on_dask(jobs, address=address,
                                                   cluster_settings=self.config.value("cluster"),
-                                                  threads=threads, retries=settings.retries)
+                                                  threads=threads, retries=settings.retries,
+                                                  timeout=settings.timeout)
             except (OSError, TimeoutError) as exc:
                 raise StageFailed(f"Dask scheduler {address or '(SLURM)'} cannot be reached: "
                                   f"{exc}") from None
@@ -154,7 +155,7 @@ class Pipeline:
             # workers x POV-Ray threads <= cores
             workers = workers or settings.workers or max(1, usable_cores() // threads)
             rendered, errors = render_local(jobs, workers=workers, threads=threads,
-                                            retries=settings.retries,
+                                            retries=settings.retries, timeout=settings.timeout,
                                             progress=progress and not self.quiet)
             where = f"{workers} workers x {threads} threads"
         if rendered:

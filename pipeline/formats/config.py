@@ -183,6 +183,9 @@ class RenderSettings:
     threads: int = setting(1, _integer(1, 256))
     workers: int = setting(0, _integer(0, 1024))      # 0: as many as the cores allow
     retries: int = setting(3, _integer(0, 20))
+    # Seconds one POV-Ray run may take before it is killed and counts as a failed attempt;
+    # the shipped configs' frames take about a second at their sizes.
+    timeout: float = setting(600.0, _real(1.0, 86400.0))
     executor: str = setting("local", _choice("local", "dask"))
     address: str | None = setting(None, _pattern(SCHEDULER_ADDRESS, "must be a scheduler "
                                                  "address such as tcp://host:8786",

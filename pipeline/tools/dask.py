@@ -18,11 +18,11 @@ from .povray import FrameJob, RenderError, render_frame
 __all__ = ["render_frame_task", "render_on_dask"]
 
 
-def render_frame_task(job: FrameJob, threads: int, retries: int) -> dict:
+def render_frame_task(job: FrameJob, threads: int, retries: int, timeout: float) -> dict:
     """Render one frame on a worker; returns a plain dict (exceptions do not travel well)."""
     started = time.time()
     try:
-        status = render_frame(job, threads=threads, retries=retries)
+        status = render_frame(job, threads=threads, retries=retries, timeout=timeout)
         error = None
     except RenderError as exc:
         status, error = "failed", (str(exc.pov), exc.tail, str(exc.log))
@@ -44,7 +44,7 @@ def _client(address: str | None, cluster_settings: dict):
 
 
 def render_on_dask(jobs: Iterable[FrameJob], *, address: str | None, cluster_settings: dict,
-                   threads: int, retries: int) -> tuple[int, list[RenderError]]:
+                   threads: int, retries: int, timeout: float) -> tuple[int, list[RenderError]]:
     """Submit frames to a Dask cluster (at ``address``, or one dask-jobqueue starts on SLURM).
 
     A frame whose worker dies is rescheduled by the scheduler (its ``allowed-failures``) and,
@@ -71,7 +71,8 @@ def render_on_dask(jobs: Iterable[FrameJob], *, address: str | None, cluster_set
 
             def submit(job: FrameJob):
                 attempts[job.frame] += 1
-                future = client.submit(render_frame_task, job, threads, retries, pure=False,
+                future = client.submit(render_frame_task, job, threads, retries, timeout,
+                                       pure=False,
                                        key=f"frame-{job.frame}-{job.digest()}-{attempts[job.frame]}")
                 submitted[future.key] = job
                 return future

@@ -93,7 +93,8 @@ def povray_command(pov: Path, png: Path, settings: dict, scenes_dir: Path) -> li
     return args
 
 
-def render_frame(job: FrameJob, *, threads: int = 1, retries: int = 0) -> str:
+def render_frame(job: FrameJob, *, threads: int = 1, retries: int = 0,
+                 timeout: float | None = None) -> str:
     """Render one frame unless it is fresh; returns 'skipped' or 'rendered'.
 
     Raises

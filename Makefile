@@ -30,6 +30,15 @@ MAKEFLAGS += -j$(JOBS)
 # their rules, and the config's folder D and NAME.
 NO_CONFIG_GOALS := help setup tools test test-fast golden bench
 ifneq ($(filter-out $(NO_CONFIG_GOALS),$(MAKECMDGOALS)),)
+# Make names files by their paths, and its recipes hand them to a shell: a path with a space or
+# one of these characters would be misread (a `$` is even expanded before anything sees it), so
+# it is refused in one line.  `python -m pipeline` takes any path the file system allows.
+UNSAFE_CHARS := $$ % : ; = \# " ' ` * ? [ ] ( ) { } < > | & ! ~
+unsafe = $(or $(filter-out 1,$(words $(value $(1)))),$(strip $(foreach c,$(UNSAFE_CHARS),$(findstring $(c),$(value $(1))))),$(findstring \,$(value $(1))))
+refuse = $(error $(1) "$(value $(1))": make cannot use a path with a space or any of $(UNSAFE_CHARS) \ ; run .venv/bin/python -m pipeline movie CONFIG --output DIR instead, which takes any path)
+$(if $(call unsafe,OUTPUT),$(call refuse,OUTPUT))
+$(if $(call unsafe,CONFIG),$(call refuse,CONFIG))
+$(if $(call unsafe,CURDIR),$(call refuse,CURDIR))
 PLAN := $(OUTPUT)/.make/$(subst /,__,$(CONFIG)).mk
 include $(PLAN)
 # Always re-planned: it rewrites the stage keys whose inputs changed, and itself only when

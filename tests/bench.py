@@ -6,6 +6,7 @@
    spent outside POV-Ray and ffmpeg, and the peak memory of the whole process tree.
 3. Render throughput: frames per minute with 1 and 2 local workers (one POV-Ray thread each)
    and with Dask on 2 local workers.
+4. The largest accepted map count: a small movie of a 255-map IFS, its peak memory.
 
 Figures depend on the machine; the report names it (cores, CPU model) and the ratios are what
 carry over.
@@ -182,11 +183,44 @@ def bench_scaling() -> None:
               f"[{'ok' if ok else 'BELOW 1.8'}]")
 
 
+def bench_many_maps() -> None:
+    from pipeline.formats.ifs_file import MAX_MAPS
+    print(f"\n## The largest accepted IFS: {MAX_MAPS} maps, a whole small movie "
+          "(goal: completes, peak memory of the process tree < 1.5 GiB)")
+    k = int(np.ceil(np.sqrt(MAX_MAPS)))
+    angle = 0.3 * np.sin(np.arange(MAX_MAPS))
+    rows = lambda scale, shrink: [
+        [float(np.cos(a) * 1.05 / k * scale), float(-np.sin(a) * 1.05 / k),
+         float(np.sin(a) * 1.05 / k), float(np.cos(a) * 1.05 / k * scale),
+         float((i % k) / k * shrink), float((i // k) / k)] for i, a in enumerate(angle)]
+    with tempfile.TemporaryDirectory() as folder:
+        folder = Path(folder)
+        for name, scale, shrink in (("a", 1.0, 1.0), ("b", 0.9, 0.95)):
+            (folder / f"{name}.yaml").write_text(
+                "maps:\n" + "".join(f"  - {row}\n" for row in rows(scale, shrink)))
+        config = folder / "many.yaml"
+        config.write_text("name: many\ninitial: a.yaml\nfinal: b.yaml\nframes: 4\n"
+                          "locus: {resolution: 6}\npoints: {count: 4000}\n"
+                          "render: {width: 64, height: 36}\n")
+        started = time.perf_counter()
+        process = subprocess.Popen([sys.executable, "-m", "pipeline", "movie", str(config),
+                                    "--output", str(folder / "out")], cwd=REPO,
+                                   stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        memory = TreeMemory(process.pid)
+        _, err = process.communicate()
+        peak = memory.stop()
+        seconds = time.perf_counter() - started
+        ok = process.returncode == 0 and peak < 1.5 * 2**30
+        print(f"- {MAX_MAPS} maps, 6 x 6 locus, 4 frames: {seconds:.1f} s, exit "
+              f"{process.returncode}, peak {peak / 2**20:.0f} MiB  [{'ok' if ok else 'OVER'}]")
+
+
 def main() -> int:
     print(f"# Benchmark on {machine()}")
     bench_locus()
     bench_movie()
     bench_scaling()
+    bench_many_maps()
     return 0
 
 

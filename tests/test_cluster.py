@@ -179,3 +179,72 @@ def test_generated_jobs_run_on_a_real_single_node_slurm(tmp_path):
     # The array rendered every frame (the movie job found nothing left to render).
     movie_log = next(folder.glob("movie-*.out")).read_text()
     assert "render:" not in movie_log
+
+
+@contextlib.contextmanager
+def silent_server():
+    """A port on loopback that accepts connections and never answers."""
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen(16)
+    held = []
+    stop = threading.Event()
+
+    def accept():
+        server.settimeout(0.2)
+        while not stop.is_set():
+            try:
+                held.append(server.accept()[0])
+            except OSError:
+                pass
+    thread = threading.Thread(target=accept, daemon=True)
+    thread.start()
+    try:
+        yield f"tcp://127.0.0.1:{server.getsockname()[1]}"
+    finally:
+        stop.set()
+        thread.join()
+        for conn in held:
+            conn.close()
+        server.close()
+
+
+def test_a_scheduler_that_never_answers_fails_within_the_connect_timeout(tmp_path, write):
+    text = CONFIG.read_text().replace("../../configs/", str(REPO / "configs") + "/")
+    config = write("silent.yaml", text + "cluster: {connect_timeout: 2}\n")
+    with silent_server() as address:
+        started = time.time()
+        result = run_pipeline("render", config, "--output", tmp_path, "--address", address,
+                              "--quiet")
+        seconds = time.time() - started
+    assert result.returncode == 1 and "Traceback" not in result.stderr
+    assert [line for line in result.stderr.splitlines() if "error" in line] == \
+        result.stderr.splitlines()[-1:]                # one line, after the stages' reports
+    assert f"Dask scheduler {address} cannot be reached: no answer within 2 s" in result.stderr
+    assert seconds < 20                                # the stages before, then 2 s
+
+
+def test_dask_without_an_address_needs_slurm_and_says_so(tmp_path, write):
+    text = CONFIG.read_text().replace("../../configs/", str(REPO / "configs") + "/")
+    config = write("slurmless.yaml", text.replace("render: {", "render: {executor: dask, "))
+    empty = tmp_path / "bin"
+    empty.mkdir()                                      # a PATH on which sbatch is not found
+    result = run_pipeline("render", config, "--output", tmp_path / "out", "--quiet",
+                          env={"PATH": str(empty)})
+    assert result.returncode == 1 and "Traceback" not in result.stderr
+    assert [line for line in result.stderr.splitlines() if "error" in line] == \
+        result.stderr.splitlines()[-1:]
+    assert "sbatch is not found" in result.stderr and "render.address" in result.stderr
+
+
+def test_make_honours_the_configs_dask_executor(tmp_path, dask_cluster, write):
+    address, _ = dask_cluster
+    text = CONFIG.read_text().replace("../../configs/", str(REPO / "configs") + "/")
+    config = write("on-dask.yaml", text.replace(
+        "render: {", f"render: {{executor: dask, address: '{address}', "))
+    result = subprocess.run(["make", "movie", f"CONFIG={config}", f"OUTPUT={tmp_path / 'out'}"],
+                            cwd=REPO, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr
+    assert f"(dask at {address})" in result.stderr
+    assert "render-frame" not in result.stdout         # no frame group rendered here
+    assert len(list((tmp_path / "out" / "points-dragon" / "frames").glob("frame_*.png"))) == 9

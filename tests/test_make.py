@@ -113,3 +113,14 @@ def test_bad_config_stops_make_with_one_line(tmp_path, config):
     assert result.returncode != 0
     assert f"{config}: fps: must be an integer" in result.stderr
     assert "Traceback" not in result.stderr
+
+
+@pytest.mark.parametrize("output", ["out dir", "out$HOME", "out%d", "out#1", "out'q", "out;x"])
+def test_make_refuses_a_path_it_cannot_use_in_one_line(tmp_path, config, output):
+    result = make("path", output=tmp_path / output, config=config, check=False)
+    assert result.returncode != 0
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "make cannot use a path" in lines[0]
+    assert "python -m pipeline" in lines[0]                 # what to run instead
+    assert not any(tmp_path.iterdir()) or set(p.name for p in tmp_path.iterdir()) == \
+        {config.name}                                       # nothing was written

@@ -45,7 +45,8 @@ def test_movie_reads_only_the_configs_frames(tmp_path, write):
     text = (REPO / "tests/configs/points-dragon.yaml").read_text()
     text = text.replace("../../configs/", str(REPO / "configs") + "/")
     Pipeline(load_config(write("a.yaml", text)), tmp_path, quiet=True).update("movie")
-    fewer = load_config(write("b.yaml", text.replace("frames: 9", "frames: 5")))
+    # The same config, edited to fewer frames: the first run's later frames stay on disk.
+    fewer = load_config(write("a.yaml", text.replace("frames: 9", "frames: 5")))
     pipeline = Pipeline(fewer, tmp_path, quiet=True)
     pipeline.update("movie")
     movie = pipeline.ws.movie

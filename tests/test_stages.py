@@ -10,6 +10,7 @@ import pytest
 
 from pipeline.cli import _parser
 from pipeline.engine.keys import key_documents
+from pipeline.engine.runner import Pipeline
 from pipeline.engine.runner import stage_function
 from pipeline.formats.config import load_config
 from pipeline.stages.graph import STAGES, downstream, stage, upstream
@@ -109,3 +110,17 @@ def test_a_missing_output_makes_its_stage_run_again(tmp_path):
     again = run()
     assert "pipeline path " in again.stdout
     assert (out / "points-dragon" / "locus.png").is_file()
+
+
+def test_two_configs_with_one_name_in_one_output_are_refused(tmp_path, write):
+    text = CONFIG.read_text().replace("../../configs/", str(REPO / "configs") + "/")
+    first, second = write("a/points.yaml", text), write("b/points.yaml", text)
+    Pipeline(load_config(first), tmp_path / "out", quiet=True).update("locus")
+    result = subprocess.run([sys.executable, "-m", "pipeline", "locus", second, "--output",
+                             tmp_path / "out"], capture_output=True, text=True)
+    assert result.returncode == 2
+    assert result.stderr.count("\n") == 1 and "Traceback" not in result.stderr
+    assert str(first) in result.stderr and str(second) in result.stderr
+    # The first config still runs, and the second does in an OUTPUT of its own.
+    Pipeline(load_config(first), tmp_path / "out", quiet=True).update("path")
+    Pipeline(load_config(second), tmp_path / "other", quiet=True).update("locus")

@@ -8,6 +8,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from .errors import InputError
+from .files import read_text_or_none, write_atomic
+
 __all__ = ["Workspace", "frame_name", "DATA_SUFFIX"]
 
 # The data file a style's scene reads beside its .pov: a df3 density for clouds, sphere unions
@@ -41,6 +44,22 @@ class Workspace:
         self.movie = self.root / f"{name}.mp4"
         self.contact = self.root / "contact.png"
         self.bounds = self.points_dir / "bounds.npz"
+
+    def claim(self, config_file: str | Path) -> None:
+        """Record that ``config_file`` owns this folder; refuse another config of the same name.
+
+        Two configs with one ``name`` would otherwise overwrite each other's outputs here.
+        """
+        owner_file = self.root / ".config"
+        me = str(Path(config_file).resolve())
+        owner = read_text_or_none(owner_file)
+        if owner is None:
+            write_atomic(owner_file, me)
+            owner = read_text_or_none(owner_file)
+        if owner != me:
+            raise InputError(config_file, "name", f"'{self.root.name}' is already the name of "
+                             f"{owner}, whose outputs are in {self.root}: give this config "
+                             "another name or another OUTPUT (or remove that folder)")
 
     def stamp(self, stage: str) -> Path:
         """Written last by a finished stage: the digest of what it was computed from."""

@@ -125,6 +125,8 @@ _FLOOR_RATIO = 1.0 / 20.0
 _MAX_CANDIDATES = 8192
 # Soft bound on the children alive at once in one chunk (about 250 bytes each at peak).
 _MAX_LIVE = 1 << 21
+# Children made at once when the candidates split (each some hundred bytes while it is tested).
+_MAX_CHILDREN = 1 << 19
 # IFS per chunk; larger chunks amortise numpy's per-call overhead across more work.
 _CHUNK = 4096
 # Directions of the support polygon around a planar attractor, and the passes that tighten it.
@@ -685,15 +687,28 @@ def _solve_chunk(linear: np.ndarray, translation: np.ndarray, tolerance: float,
             tmp = sa[:, swap]
             sa[:, swap] = sb[:, swap]
             sb[:, swap] = tmp
-        new = _children(sa, maps, group_ifs[group], n)
-        keep, dist = test(new, sb, group)
-        # Gather the survivors only, rather than repeating side b for every child first.
-        flat = np.flatnonzero(keep)
-        parent = flat // n_maps
-        sa = new.reshape(rows, -1)[:, flat]
+        # In slices of candidates with at most _MAX_CHILDREN children: one IFS of many maps
+        # can hold more open pairs than memory allows on its own.  A slice sees the proofs of
+        # the slices before it, not after; what it keeps of a pair proved later is dropped in
+        # the next round, so the verdicts do not depend on the slicing.
+        step = max(1, _MAX_CHILDREN // n_maps)
+        parts = []
+        for lo in range(0, m, step):
+            part = slice(lo, lo + step)
+            new = _children(sa[:, part], maps, group_ifs[group[part]], n)
+            keep, d = test(new, sb[:, part], group[part])
+            # Gather the survivors only, rather than repeating side b for every child first.
+            flat = np.flatnonzero(keep)
+            parent = flat // n_maps + lo
+            parts.append((new.reshape(rows, -1)[:, flat], parent, d.reshape(-1)[flat]))
+        if len(parts) == 1:
+            (sa, parent, dist), = parts
+        else:
+            sa = np.concatenate([p[0] for p in parts], axis=1)
+            parent = np.concatenate([p[1] for p in parts])
+            dist = np.concatenate([p[2] for p in parts])
         sb = sb[:, parent]
         group = group[parent]
-        dist = dist.reshape(-1)[flat]
     else:
         # Still open after _MAX_ROUNDS: resolved as meeting (documented in the module).
         meet[group] = True
@@ -745,7 +760,10 @@ def _run(linear: np.ndarray, translation: np.ndarray, tolerance: float,
     if n_maps == 1 or bsz == 0:
         return verdict, edges
 
-    queue = [np.arange(start, min(start + _CHUNK, bsz)) for start in range(0, bsz, _CHUNK)]
+    # Each IFS starts with one candidate per pair of maps: fewer IFS a chunk when there are
+    # many maps, so that a chunk starts within _MAX_LIVE candidates.
+    chunk = max(1, min(_CHUNK, _MAX_LIVE // n_pairs))
+    queue = [np.arange(start, min(start + chunk, bsz)) for start in range(0, bsz, chunk)]
     while queue:
         index = queue.pop()
         v, e, ev = _solve_chunk(linear[index], translation[index], float(tolerance), full)

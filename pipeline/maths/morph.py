@@ -16,6 +16,9 @@ from .polar import polar
 
 __all__ = ["MorphFamily", "build_morph", "match_maps", "map_cost"]
 
+# Floats of pairwise differences that map_cost holds at once (32 MB).
+_COST_BLOCK = 1 << 22
+
 
 @dataclass(frozen=True, eq=False)
 class MorphFamily:
@@ -112,8 +115,14 @@ def map_cost(initial: IFS, final: IFS, *, n_samples: int = 512) -> np.ndarray:
                               chaos_game(final, n_samples, rng=rng)[0]])
     image0 = np.einsum("inm,pm->ipn", initial.linear, samples) + initial.translation[:, None]
     image1 = np.einsum("jnm,pm->jpn", final.linear, samples) + final.translation[:, None]
-    diff = image0[:, None] - image1[None]
-    return np.mean(np.sum(diff * diff, axis=-1), axis=-1)
+    # Rows of initial maps a block at a time, so that memory stays near _COST_BLOCK floats
+    # however many maps there are (the whole (N0, N1, P, n) difference is gigabytes at 255).
+    cost = np.empty((len(image0), len(image1)))
+    block = max(1, _COST_BLOCK // max(1, image1.size))
+    for start in range(0, len(image0), block):
+        diff = image0[start:start + block, None] - image1[None]
+        cost[start:start + block] = np.mean(np.sum(diff * diff, axis=-1), axis=-1)
+    return cost
 
 
 def match_maps(initial: IFS, final: IFS,

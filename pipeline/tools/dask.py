@@ -8,6 +8,8 @@ package (the same checkout, on ``PYTHONPATH``).
 
 from __future__ import annotations
 
+import asyncio
+import shutil
 import socket
 import time
 from pathlib import Path
@@ -30,10 +32,34 @@ def render_frame_task(job: FrameJob, threads: int, retries: int, timeout: float)
             "seconds": time.time() - started, "error": error}
 
 
+async def _probe(address: str, timeout: float) -> None:
+    """Ask the scheduler who it is, waiting at most ``timeout`` seconds for each step.
+
+    ``Client(address, timeout=...)`` does not bound the handshake: a port that accepts
+    connections but never answers holds it for minutes.
+    """
+    from distributed.comm import connect
+    comm = await asyncio.wait_for(connect(address, timeout=timeout), timeout)
+    try:
+        await asyncio.wait_for(comm.write({"op": "identity"}), timeout)
+        await asyncio.wait_for(comm.read(), timeout)
+    finally:
+        comm.abort()
+
+
 def _client(address: str | None, cluster_settings: dict):
     from dask.distributed import Client
+    timeout = float(cluster_settings["connect_timeout"])
     if address:
-        return Client(address, timeout="30s"), None
+        try:
+            asyncio.run(_probe(address, timeout))
+        except (asyncio.TimeoutError, TimeoutError):
+            raise OSError(f"no answer within {timeout:g} s (cluster.connect_timeout)") from None
+        return Client(address, timeout=f"{timeout}s"), None
+    if shutil.which("sbatch") is None:
+        raise OSError("executor dask without render.address starts its workers on SLURM, "
+                      "and sbatch is not found: give render.address (or --address) of a "
+                      "running scheduler")
     from dask_jobqueue import SLURMCluster
     cluster = SLURMCluster(queue=cluster_settings["queue"], account=cluster_settings["account"],
                            cores=cluster_settings["cores"], processes=cluster_settings["cores"],

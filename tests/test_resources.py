@@ -1,0 +1,40 @@
+"""Every accepted input completes within a stated memory bound: the largest map count."""
+
+import subprocess
+import sys
+import textwrap
+
+from pipeline.formats.ifs_file import MAX_MAPS
+
+# What one process may hold for the largest accepted IFS; `make bench` reports the whole
+# movie's peak for it.
+MEMORY_BOUND_MB = 300
+
+
+def test_the_largest_accepted_map_count_stays_within_the_memory_bound():
+    # A grid of MAX_MAPS small squares, morphed into a slightly shrunk copy: the map pairing
+    # (an assignment over MAX_MAPS^2 costs) and certified connectedness of a batch of IFS.
+    code = textwrap.dedent(f"""
+        import math, resource
+        import numpy as np
+        from pipeline.maths.connectivity import connected_batch
+        from pipeline.maths.ifs import IFS, default_weights
+        from pipeline.maths.morph import build_morph
+        n = {MAX_MAPS}
+        k = math.ceil(math.sqrt(n))
+        angle = 0.3 * np.sin(np.arange(n))
+        c, s = np.cos(angle) * 1.05 / k, np.sin(angle) * 1.05 / k
+        linear = np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
+        shift = np.stack([np.arange(n) % k, np.arange(n) // k], -1) / k
+        a = IFS("a", linear, shift, default_weights(linear))
+        b = IFS("b", linear * 0.9, shift * 0.97, default_weights(linear))
+        family = build_morph(a, b)
+        u = np.array([0.0, 1.0, 0.0, 1.0])
+        verdict = connected_batch(family.linear(u), family.translation(u[::-1]))
+        print(verdict.tolist(), resource.getrusage(resource.RUSAGE_SELF).ru_maxrss // 1024)
+    """)
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            timeout=300, check=True)
+    verdict, peak_mb = result.stdout.rsplit("]", 1)
+    assert verdict.startswith("[") and "True" in verdict
+    assert int(peak_mb) < MEMORY_BOUND_MB, f"peak {peak_mb.strip()} MB"

@@ -40,7 +40,7 @@ from typing import Any, Callable
 from ..maths.connectivity import DEFAULT_TOLERANCE
 from ..maths.ifs import IFS
 from .checkout import CONFIG_DIR
-from .errors import InputError
+from .errors import InputError, key_label, kind_of
 from .ifs_file import NAME_PATTERN, ifs_to_document, load_ifs, load_yaml, parse_ifs
 
 __all__ = [
@@ -203,6 +203,8 @@ class ClusterSettings:
     walltime: str = setting("01:00:00", _pattern(r"[0-9]{1,3}:[0-5][0-9]:[0-5][0-9]",
                                                  "must look like HH:MM:SS"))
     jobs: int = setting(4, _integer(1, 10000))
+    # Seconds to wait for a Dask scheduler's first answer before giving up.
+    connect_timeout: float = setting(30.0, _real(1.0, 600.0))
 
 
 @dataclass(frozen=True)
@@ -240,9 +242,15 @@ def _validate(doc: dict, cls: type, origin: str, prefix: str = "") -> Any:
     fields = {f.name: f for f in dataclasses.fields(cls)}
     for key in doc:
         if key not in fields:
-            hint = difflib.get_close_matches(str(key), list(fields), n=1)
+            # Only a plain name is quoted (and looked up for a hint): a key such as a line of
+            # a system file is not.
+            label = key_label(key)
+            if label is None:
+                raise InputError(origin, prefix.rstrip(".") or None, "unknown key (not a "
+                                 f"plain name); allowed: {', '.join(fields)}")
+            hint = difflib.get_close_matches(label, list(fields), n=1)
             did_you_mean = f" (did you mean '{prefix}{hint[0]}'?)" if hint else ""
-            raise InputError(origin, f"{prefix}{key}",
+            raise InputError(origin, f"{prefix}{label}",
                              f"unknown key{did_you_mean}; allowed: {', '.join(fields)}")
     values = {}
     for key, spec in fields.items():
@@ -323,9 +331,19 @@ def resolve_config_path(argument: str | Path) -> Path:
     path = Path(argument)
     candidates = [path, CONFIG_DIR / path, CONFIG_DIR / f"{path}.yaml"]
     for candidate in candidates:
-        if candidate.is_file():
+        if _existing_file(candidate):
             return candidate
     raise InputError(argument, None, f"config not found (looked in . and {CONFIG_DIR})")
+
+
+def _existing_file(candidate: Path) -> bool:
+    """Whether ``candidate`` names something that is not a folder (a regular file, or a
+    device or pipe, which reading then refuses by name); False for a name the system cannot
+    look up (too long, a NUL byte, a loop of links)."""
+    try:
+        return candidate.exists() and not candidate.is_dir()
+    except (OSError, ValueError):
+        return False
 
 
 def _load_ifs_reference(value: str | dict, config_path: Path, key: str) -> IFS:
@@ -335,10 +353,11 @@ def _load_ifs_reference(value: str | dict, config_path: Path, key: str) -> IFS:
             return parse_ifs(value, origin=origin, default_name=key)
         except InputError as exc:
             raise exc.under(key) from None
-    for base in (config_path.parent, CONFIG_DIR):
-        candidate = base / value
-        if candidate.is_file():
-            return load_ifs(candidate)
+    if value:
+        for base in (config_path.parent, CONFIG_DIR):
+            candidate = base / value
+            if _existing_file(candidate):
+                return load_ifs(candidate)
     raise InputError(origin, key, f"IFS file not found (relative to {config_path.parent} or "
                      f"{CONFIG_DIR})", value)
 
@@ -350,8 +369,13 @@ def load_config(argument: str | Path) -> MorphConfig:
     origin = str(path)
     if doc is None:
         raise InputError(origin, None, "is empty: a config needs name, initial and final")
+    # A file that is not a config at all is described by its type only, never quoted.
     if not isinstance(doc, dict):
-        raise InputError(origin, None, "must be a mapping of keys", type(doc).__name__)
+        raise InputError(origin, None, f"must be a mapping of keys, got {kind_of(doc)}")
+    known = [f.name for f in dataclasses.fields(Settings)]
+    if not any(key in known for key in doc):
+        raise InputError(origin, None, "must be a mapping of config keys (name, initial, "
+                         "final, ...), got a mapping with none of them")
     settings = _validate(doc, Settings, origin)
     initial = _load_ifs_reference(settings.initial, path, "initial")
     final = _load_ifs_reference(settings.final, path, "final")

@@ -78,28 +78,33 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    if argv[:1] == ["render-frame"]:
-        # The fast path, run once per group of frames by make: no numpy, no config.
-        from .engine.frames import render_frame_command
-        return render_frame_command(argv[1:])
-    args = _parser().parse_args(argv)
-    if args.command == "stages":
-        return _stages(args.make_help)
-    from .formats.errors import InputError, StageFailed
-    try:
-        return _run(args)
-    except InputError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except StageFailed as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 1
-    except OSError as exc:  # a path the user gave that cannot be read or written
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130
+    # SIGINT and SIGTERM stop every POV-Ray and ffmpeg at once, with no retry, and end in one
+    # line and status 130 or 143 (standard library only: the fast path below needs it too).
+    from .engine.signals import interrupted_status, stop_on_signals
+    with stop_on_signals():
+        try:
+            if argv[:1] == ["render-frame"]:
+                # The fast path, run once per group of frames by make: no numpy, no config.
+                from .engine.frames import render_frame_command
+                return render_frame_command(argv[1:])
+            args = _parser().parse_args(argv)
+            if args.command == "stages":
+                return _stages(args.make_help)
+            from .formats.errors import InputError, StageFailed
+            try:
+                return _run(args)
+            except InputError as exc:
+                print(f"error: {exc}", file=sys.stderr)
+                return 2
+            except StageFailed as exc:
+                print(f"error: {exc}", file=sys.stderr)
+                return 1
+            except OSError as exc:  # a path the user gave that cannot be read or written
+                print(f"error: {exc}", file=sys.stderr)
+                return 2
+        except KeyboardInterrupt:
+            print("interrupted", file=sys.stderr, flush=True)
+            return interrupted_status()
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -278,5 +283,6 @@ def _plan(config, output: str, makefile: str | None, jobs: int | None) -> int:
                        f"--threads {r.threads} --retries {r.retries} --timeout {r.timeout} "
                        f"--stage-digest {digests['render']}")
         write_if_changed(makefile, make_include(ws, frames=config.frames, digests=digests,
-                                                jobs=jobs or 1, render_args=render_args))
+                                                jobs=jobs or 1, render_args=render_args,
+                                                executor=r.executor))
     return 0

@@ -11,13 +11,14 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-from concurrent.futures import ThreadPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
 from pathlib import Path
 from typing import Iterable
 
 from ..formats.checkout import SCENES_DIR
 from ..formats.workspace import Workspace
-from ..tools.povray import FrameJob, RenderError, frame_job, render_frame
+from ..tools.children import clear_stop, request_stop, stop_requested
+from ..tools.povray import FrameJob, RenderError, frame_job, remove_stale_partials, render_frame
 
 __all__ = ["render_local", "parse_frame_range", "shard_frames", "parse_shard", "render_frame_parser",
            "render_frame_command"]
@@ -29,6 +30,11 @@ def render_local(jobs: Iterable[FrameJob], *, workers: int, threads: int, retrie
 
     Every frame is attempted even when others fail; returns (frames rendered, errors).
     Threads, not processes: each one only waits for its POV-Ray.
+
+    A frame that another process is rendering (it holds the frame's lock) is put back at the
+    end of the queue, to be waited for only when nothing else is left, so no worker sits
+    waiting while there is work.  Ctrl-C or SIGTERM stops at once: queued frames are dropped,
+    running POV-Rays are killed, nothing is retried (any other exception drops the queue too).
     """
     pending = [job for job in jobs if not job.is_fresh()]
     errors: list[RenderError] = []
@@ -36,19 +42,43 @@ def render_local(jobs: Iterable[FrameJob], *, workers: int, threads: int, retrie
         return 0, errors
     rendered = 0
     meter = _progress(len(pending)) if progress else None
+    stopped_here = False
     try:
         with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
-            futures = [pool.submit(render_frame, job, threads=threads, retries=retries,
-                                   timeout=timeout) for job in pending]
-            for future in as_completed(futures):
-                try:
-                    if future.result() == "rendered":
-                        rendered += 1
-                except RenderError as exc:
-                    errors.append(exc)
-                if meter is not None:
-                    meter.update(1)
+            def submit(job: FrameJob, blocking: bool) -> Future:
+                return pool.submit(render_frame, job, threads=threads, retries=retries,
+                                   timeout=timeout, blocking=blocking)
+
+            futures = {submit(job, False): job for job in pending}
+            try:
+                while futures:
+                    done, _ = wait(futures, return_when=FIRST_COMPLETED)
+                    for future in done:
+                        job = futures.pop(future)
+                        try:
+                            status = future.result()
+                        except RenderError as exc:
+                            errors.append(exc)
+                            status = "failed"
+                        if status == "busy":        # another process renders it: wait last
+                            futures[submit(job, True)] = job
+                            continue
+                        if status == "rendered":
+                            rendered += 1
+                        if meter is not None:
+                            meter.update(1)
+            except BaseException as exc:
+                for future in futures:
+                    future.cancel()
+                if isinstance(exc, KeyboardInterrupt) and stop_requested() is None:
+                    # Not through the command line's handlers (a library caller's Ctrl-C):
+                    # stop the running POV-Rays here, and forget the stop once they are gone.
+                    request_stop()
+                    stopped_here = True
+                raise
     finally:
+        if stopped_here:
+            clear_stop()
         if meter is not None:
             meter.close()
     errors.sort(key=lambda e: e.frame)
@@ -89,18 +119,23 @@ def _progress(total: int):
 def parse_frame_range(text: str, frames: int) -> list[int]:
     """'A-B', 'A' or 'A,B,C-D' (inclusive, 0-based) -> sorted frame numbers."""
     chosen: set[int] = set()
+    shown = repr(text) if len(text) <= 40 else repr(text[:37]) + "..."
     if not text.replace(",", "").strip():
-        raise ValueError(f"--frames: must look like A-B or A,B (0-based), got {text!r}")
+        raise ValueError(f"--frames: must look like A-B or A,B (0-based), got {shown}")
     for part in text.split(","):
         part = part.strip()
         if not part:
             continue
         low, _, high = part.partition("-")
         dash = "-" in part
-        if not low.isdigit() or (dash and not high.isdigit()):
-            raise ValueError(f"--frames: must look like A-B or A,B (0-based), got {text!r}")
+        # ASCII digits only ('²'.isdigit() is true), and few enough to read as an int.
+        if (not (low.isascii() and low.isdigit()) or len(low) > 18
+                or dash and not (high.isascii() and high.isdigit() and len(high) <= 18)):
+            raise ValueError(f"--frames: must look like A-B or A,B (0-based), got {shown}")
         a, b = int(low), int(high) if high else int(low)
-        if a > b or b >= frames:
+        if a > b:
+            raise ValueError(f"--frames: in {part}, A must be <= B")
+        if b >= frames:
             raise ValueError(f"--frames: {part} is outside 0-{frames - 1}")
         chosen.update(range(a, b + 1))
     return sorted(chosen)
@@ -114,8 +149,12 @@ def shard_frames(frames: list[int], index: int, count: int) -> list[int]:
 def parse_shard(text: str) -> tuple[int, int]:
     """'I/N' (0 <= I < N) -> (I, N)."""
     index, _, count = text.partition("/")
-    if not (index.isdigit() and count.isdigit()) or int(count) < 1 or int(index) >= int(count):
-        raise ValueError(f"--shard: must be I/N with 0 <= I < N, got {text!r}")
+    shown = repr(text) if len(text) <= 40 else repr(text[:37]) + "..."
+    # ASCII digits only ('²'.isdigit() is true), and few enough to read as an int.
+    if not all(s.isascii() and s.isdigit() and len(s) <= 18 for s in (index, count)):
+        raise ValueError(f"--shard: must be I/N with 0 <= I < N, got {shown}")
+    if int(count) < 1 or int(index) >= int(count):
+        raise ValueError(f"--shard: must be I/N with 0 <= I < N, got {shown}")
     return int(index), int(count)
 
 
@@ -160,15 +199,24 @@ def render_frame_command(argv: list[str]) -> int:
     ws = Workspace(root.parent, root.name)
     settings = {"width": args.width, "height": args.height, "quality": args.quality,
                 "antialias": args.antialias}
+    remove_stale_partials(ws.frames_dir, timeout=args.timeout)
     status = 0
-    for frame in args.frames:
-        job = frame_job(ws, int(frame), style=args.style, settings=settings,
-                        stage_digest=args.stage_digest, scenes_dir=SCENES_DIR)
-        try:
-            if render_frame(job, threads=args.threads, retries=args.retries,
-                            timeout=args.timeout) == "skipped":
+    # Frames another process is rendering (two makes of one config) come last, waited for.
+    jobs = [frame_job(ws, int(frame), style=args.style, settings=settings,
+                      stage_digest=args.stage_digest, scenes_dir=SCENES_DIR)
+            for frame in args.frames]
+    busy = []
+    for blocking, batch in ((False, jobs), (True, busy)):
+        for job in batch:
+            try:
+                outcome = render_frame(job, threads=args.threads, retries=args.retries,
+                                       timeout=args.timeout, blocking=blocking)
+            except RenderError as exc:
+                print(f"error: {exc}", file=sys.stderr)
+                status = 1
+                continue
+            if outcome == "busy":
+                busy.append(job)
+            elif outcome == "skipped":
                 os.utime(job.png)
-        except RenderError as exc:
-            print(f"error: {exc}", file=sys.stderr)
-            status = 1
     return status

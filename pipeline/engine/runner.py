@@ -69,8 +69,9 @@ class Pipeline:
 
     # --- bringing stages up to date --------------------------------------------------------
     def write_keys(self) -> None:
-        """keys/STAGE.json for every stage, once per process (only those that changed)."""
+        """Claim the output folder and write keys/STAGE.json (those that changed), once."""
         if not self._keys_written:
+            self.ws.claim(self.config.file)
             write_key_files(self.ws, self.keys)
             self._keys_written = True
 
@@ -140,6 +141,9 @@ class Pipeline:
         address = address or settings.address
         started = time.time()
         jobs = self.frame_jobs(frames)
+        # What an interrupted or killed run left (only files no live process is writing).
+        from ..tools.povray import remove_stale_partials
+        remove_stale_partials(self.ws.frames_dir, timeout=settings.timeout)
         if executor == "dask":
             from ..tools.dask import render_on_dask
             try:

@@ -1,10 +1,29 @@
 """POV-Ray: the one module that runs it.
 
-Rendering is one function that builds an argument list for ``subprocess.run`` (never a shell
-string).  A frame is written to a temporary name and renamed when POV-Ray has finished, and a
-per-frame digest (a hash of the .pov, its data and the render stage's digest, which covers the
-render settings, the style files and this code) records what it was rendered from, so an
-unchanged frame is never rendered twice.
+Rendering is one function that builds an argument list for ``subprocess.Popen`` (never a shell
+string).  A frame is written to a temporary name and renamed when POV-Ray has finished and the
+image has been checked whole, and a per-frame digest (a hash of the .pov, its data and the
+render stage's digest, which covers the render settings, the style files and this code) records
+what it was rendered from, so an unchanged frame is never rendered twice.
+
+What can go wrong with a run, and what is done about it:
+
+- POV-Ray re-splits its options at spaces, quotes, ``;``, ``=`` and ``#``, and mangles names
+  that are not ASCII, so it is only ever given names made of our own characters: it runs in
+  the frame's scenes folder, reads the ``.pov`` by its bare name, finds the styles through a
+  symbolic link beside the scenes (``.styles-HASH``, never the checkout's own path) and writes
+  a relative temporary name (``../frames/.frame_NNNN.HOST.PID.partial.png``).
+- An image that does not decode completely at the configured size is a failed attempt, and a
+  frame whose PNG is not whole is never fresh, so it is rendered again before the movie.
+- A run that takes longer than ``timeout`` seconds has its process group killed and counts as
+  a failed attempt.
+- A signal (see ``pipeline.engine.signals``) kills every registered child process group at once
+  and no attempt is retried after it; POV-Ray's ``.pov-state`` file (written beside the output
+  during every render, and left behind when a render is stopped, ``-C`` or not) is removed after
+  each attempt, and the partial files of runs that died are removed by the next run.
+- A frame being rendered by one process is not rendered by another: each frame is rendered under
+  its own lock (``OUTPUT/NAME/.locks/frames/frame_NNNN.lock``), and freshness is checked again
+  once the lock is held.
 
 This module imports only the standard library: ``python -m pipeline render-frame`` runs once
 per group of frames under ``make -j`` and must start fast.
@@ -12,21 +31,36 @@ per group of frames under ``make -j`` and must start fast.
 
 from __future__ import annotations
 
+import contextlib
+import errno
+import fcntl
 import hashlib
 import os
+import re
+import signal
 import socket
 import subprocess
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Iterator
 
 from ..formats.files import read_text_or_none, write_atomic
-from ..formats.workspace import Workspace
+from ..formats.png import png_problem
+from ..formats.workspace import Workspace, frame_name
+from .children import (Interrupted, check_stop, kill_process_group, register_child,
+                       stop_requested, unregister_child)
 
-__all__ = ["RenderError", "FrameJob", "frame_job", "povray_command", "render_frame", "POVRAY"]
+__all__ = ["RenderError", "FrameJob", "frame_job", "povray_command", "render_frame",
+           "remove_stale_partials", "POVRAY"]
 
 POVRAY = os.environ.get("POVRAY", "povray")
 _TAIL_LINES = 8
+# What POV-Ray may be shown on its command line: it splits options at spaces and quotes, reads
+# ';' as a comment, '=' as an INI assignment and '#' as a comment, and mangles non-ASCII names.
+_SAFE_NAME = re.compile(r"[A-Za-z0-9_./-]+")
+_PARTIAL = re.compile(r"\.(frame_\d+)\.(.+)\.(\d+)\.partial\.(png|pov-state)")
 
 
 class RenderError(RuntimeError):
@@ -53,6 +87,8 @@ class FrameJob:
     """POV-Ray's settings: width, height, quality, antialias."""
     stage_digest: str
     """The render stage's digest: its settings, the style files and the code that renders."""
+    lock: str = ""
+    """The frame's lock file (default: OUTPUT/NAME/.locks/frames/frame_NNNN.lock)."""
 
     def digest(self) -> str:
         """What the frame is rendered from: its .pov, its data and the render stage."""
@@ -65,10 +101,23 @@ class FrameJob:
         h.update(self.stage_digest.encode())
         return h.hexdigest()[:24]
 
+    def image_problem(self) -> str | None:
+        """Why the frame's PNG is not a whole image of the configured size (None: it is)."""
+        return png_problem(self.png, int(self.settings["width"]), int(self.settings["height"]))
+
     def is_fresh(self, digest: str | None = None) -> bool:
-        """The PNG exists and was rendered from these inputs (``digest``, if already known)."""
+        """The PNG was rendered from these inputs (``digest``, if already known) and decodes
+        completely at the configured width x height."""
         return Path(self.png).is_file() and \
-            read_text_or_none(self.stamp) == (digest or self.digest())
+            read_text_or_none(self.stamp) == (digest or self.digest()) and \
+            self.image_problem() is None
+
+    def lock_path(self) -> Path:
+        if self.lock:
+            return Path(self.lock)
+        # OUTPUT/NAME/.stamps/frames/frame_NNNN.key -> OUTPUT/NAME/.locks/frames/frame_NNNN.lock
+        stamp = Path(self.stamp)
+        return stamp.parent.parent.parent / ".locks" / "frames" / f"{stamp.stem}.lock"
 
 
 def frame_job(ws: Workspace, frame: int, *, style: str, settings: dict, stage_digest: str,
@@ -78,12 +127,17 @@ def frame_job(ws: Workspace, frame: int, *, style: str, settings: dict, stage_di
                     data=str(ws.frame_data(frame, style)), png=str(ws.frame_png(frame)),
                     log=str(ws.frame_log(frame)), stamp=str(ws.frame_stamp(frame)),
                     scenes_dir=str(scenes_dir), settings=dict(settings),
-                    stage_digest=stage_digest)
+                    stage_digest=stage_digest,
+                    lock=str(ws.locks / "frames" / f"{frame_name(frame)}.lock"))
 
 
 def povray_command(pov: Path, png: Path, settings: dict, scenes_dir: Path) -> list[str]:
-    """The POV-Ray 3.7 command line for one frame (headless, PNG, no display)."""
-    args = [POVRAY, f"+I{pov.name}", f"+O{png}", f"+W{settings['width']}",
+    """The POV-Ray 3.7 command line for one frame (headless, PNG, no display).
+
+    ``png`` and ``scenes_dir`` are passed as they are: :func:`render_frame` gives names relative
+    to the scenes folder, made of characters POV-Ray cannot misread.
+    """
+    args = [_povray_program(), f"+I{pov.name}", f"+O{png}", f"+W{settings['width']}",
             f"+H{settings['height']}", "+FN", "-D", "-P", "-V", "+GA",
             f"+Q{settings['quality']}", f"+WT{settings.get('threads', 1)}", f"+L{scenes_dir}"]
     antialias = float(settings.get("antialias", 0))
@@ -93,50 +147,247 @@ def povray_command(pov: Path, png: Path, settings: dict, scenes_dir: Path) -> li
     return args
 
 
+def _povray_program() -> str:
+    # POV-Ray runs in the scenes folder: a relative path to the program is taken from here.
+    return os.path.abspath(POVRAY) if os.sep in POVRAY else POVRAY
+
+
+def _host() -> str:
+    """This host's name, in characters that are safe in a file name POV-Ray is given."""
+    return re.sub(r"[^A-Za-z0-9.-]", "_", socket.gethostname()) or "host"
+
+
+def _pid_is_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:             # another user's process
+        return True
+    return True
+
+
+def remove_stale_partials(frames_dir: str | Path, *, frame: str | None = None,
+                          timeout: float | None = None) -> int:
+    """Remove the partial files (``.frame_NNNN.HOST.PID.partial.png`` and POV-Ray's
+    ``.partial.pov-state``) that no live run is writing; returns how many were removed.
+
+    A file is stale when its process, on this host, is gone, or (from any host) when it is
+    older than twice the render timeout plus a minute: no live attempt lasts that long.  The
+    partials of this process are left alone here (its own attempts remove theirs), as are those
+    of live processes.  ``frame`` ('frame_0003') limits it to one frame's files.
+    """
+    host, me, removed = _host(), os.getpid(), 0
+    too_old = 2 * (timeout or 600.0) + 60.0
+    try:
+        entries = list(os.scandir(frames_dir))
+    except (FileNotFoundError, NotADirectoryError):
+        return 0
+    for entry in entries:
+        match = _PARTIAL.fullmatch(entry.name)
+        if not match or (frame is not None and match.group(1) != frame):
+            continue
+        owner_host, pid = match.group(2), int(match.group(3))
+        try:
+            age = time.time() - entry.stat(follow_symlinks=False).st_mtime
+        except FileNotFoundError:
+            continue
+        dead = owner_host == host and pid != me and not _pid_is_alive(pid)
+        if dead or age > too_old:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(entry.path)
+                removed += 1
+    return removed
+
+
+def _styles_link(scenes: Path, styles: Path) -> str:
+    """A relative name, inside ``scenes``, for the checkout's styles folder ``styles``.
+
+    A symbolic link ``.styles-HASH`` (POV-Ray follows it), made atomically when missing or wrong,
+    so that the checkout's own path, whatever its characters, never reaches POV-Ray's command
+    line.  The name depends on the target, so runs from different checkouts never fight over it.
+    """
+    target = str(styles.resolve())
+    name = f".styles-{hashlib.sha256(target.encode()).hexdigest()[:12]}"
+    link = scenes / name
+    with contextlib.suppress(OSError):
+        if os.readlink(link) == target:
+            return name
+    temp = scenes / f"{name}.{_host()}.{os.getpid()}.{threading.get_ident()}.tmp"
+    try:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(temp)
+        os.symlink(target, temp)
+        os.replace(temp, link)
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            os.unlink(temp)
+        if _SAFE_NAME.fullmatch(target):            # no link here, but POV-Ray can read it
+            return target
+        raise OSError(exc.errno, f"cannot link the styles folder {target} into {scenes} "
+                                 f"({exc.strerror})") from None
+    return name
+
+
+@contextlib.contextmanager
+def _frame_lock(job: FrameJob, blocking: bool) -> Iterator[bool]:
+    """The frame's lock (flock: the kernel drops it if we die); yields False when it is held
+    elsewhere and ``blocking`` is False.
+
+    A blocking wait polls, so that a signal stops a worker thread waiting here too.
+    """
+    path = job.lock_path()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a") as handle:
+        pause = 0.01
+        while True:
+            check_stop()
+            try:
+                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except OSError as exc:
+                if exc.errno not in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+                    raise
+            if not blocking:
+                yield False
+                return
+            time.sleep(pause)
+            pause = min(0.2, pause * 2)
+        try:
+            yield True
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def _run_povray(command: list[str], cwd: Path, timeout: float | None) -> tuple[str, int, bool]:
+    """Run POV-Ray in its own process group; returns (output, exit status, timed out).
+
+    On timeout the whole group is killed (POV-Ray and anything it started).
+    """
+    try:
+        process = subprocess.Popen(command, cwd=cwd, stdin=subprocess.DEVNULL,
+                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                   errors="replace", start_new_session=True)
+    except FileNotFoundError:
+        return f"{command[0]}: command not found", 127, False
+    except OSError as exc:
+        return f"{command[0]}: {exc.strerror or exc}", 126, False
+    timed_out = False
+    try:
+        register_child(process)     # inside the try: a signal here still kills it below
+        try:
+            out, err = process.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            timed_out = True
+            kill_process_group(process)
+            try:
+                out, err = process.communicate(timeout=5)
+            except subprocess.TimeoutExpired:   # something outside the group holds its pipes
+                out, err = "", ""
+                process.wait()
+        return (out or "") + (err or ""), process.returncode, timed_out
+    finally:
+        unregister_child(process)
+        if process.returncode is None:          # unwinding (a signal): never leave it running
+            kill_process_group(process)
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                process.wait(timeout=5)
+        for stream in (process.stdout, process.stderr):
+            if stream is not None:
+                with contextlib.suppress(OSError):
+                    stream.close()
+
+
 def render_frame(job: FrameJob, *, threads: int = 1, retries: int = 0,
-                 timeout: float | None = None) -> str:
-    """Render one frame unless it is fresh; returns 'skipped' or 'rendered'.
+                 timeout: float | None = None, blocking: bool = True) -> str:
+    """Render one frame unless it is fresh; returns 'skipped' or 'rendered', or 'busy' when
+    ``blocking`` is False and another process holds the frame's lock.
+
+    POV-Ray runs under the frame's lock, at most ``timeout`` seconds an attempt; an attempt
+    fails when POV-Ray fails, runs out of time, or leaves an image that does not decode
+    completely at the configured size.
 
     Raises
     ------
     RenderError
         After ``retries`` further attempts have failed too.
+    Interrupted
+        When a signal stopped the run (nothing is retried then).
     """
     digest = job.digest()          # hashes the frame's inputs: once per call
     if job.is_fresh(digest):
         return "skipped"
-    pov, png, log = Path(job.pov), Path(job.png), Path(job.log)
+    pov = Path(job.pov)
     if not pov.is_file():
         raise RenderError(job.frame, pov, "scene file is missing")
+    with _frame_lock(job, blocking) as held:
+        if not held:
+            return "busy"
+        if job.is_fresh(digest):    # rendered by another process while we waited
+            return "skipped"
+        return _render_locked(job, digest, threads=threads, retries=retries, timeout=timeout)
+
+
+def _render_locked(job: FrameJob, digest: str, *, threads: int, retries: int,
+                   timeout: float | None) -> str:
+    pov, png, log = Path(job.pov).resolve(), Path(job.png).resolve(), Path(job.log)
     settings = dict(job.settings, threads=threads)
+    width, height = int(settings["width"]), int(settings["height"])
     png.parent.mkdir(parents=True, exist_ok=True)
+    scenes = pov.parent
     # A per-process temporary name: POV-Ray writes its PNG only at the end, and the rename
-    # below is the moment the frame becomes finished.
-    png = png.resolve()
-    temp = png.parent / f".{png.stem}.{socket.gethostname()}.{os.getpid()}.partial.png"
+    # below is the moment the frame becomes finished.  POV-Ray's render state goes beside it.
+    temp = png.parent / f".{png.stem}.{_host()}.{os.getpid()}.partial.png"
+    state = temp.with_suffix(".pov-state")
+    remove_stale_partials(png.parent, frame=png.stem, timeout=timeout)
+    output_name = os.path.relpath(temp, scenes)
+    try:
+        library = _styles_link(scenes, Path(job.scenes_dir))
+    except OSError as exc:
+        raise RenderError(job.frame, Path(job.pov), str(exc.strerror or exc)) from None
+    if not _SAFE_NAME.fullmatch(output_name) or not _SAFE_NAME.fullmatch(pov.name):
+        raise RenderError(job.frame, Path(job.pov),
+                          f"cannot name the output {temp} safely for POV-Ray")
+    command = povray_command(pov, Path(output_name), settings, Path(library))
     attempt = 0
-    while True:
-        attempt += 1
-        started = time.time()
-        command = povray_command(pov, temp, settings, Path(job.scenes_dir))
-        try:
-            result = subprocess.run(command, cwd=pov.parent, capture_output=True, text=True,
-                                    errors="replace")
-            output, code = result.stdout + result.stderr, result.returncode
-        except FileNotFoundError:
-            output, code = f"{POVRAY}: command not found", 127
-        ok = code == 0 and temp.is_file() and temp.stat().st_size > 0
-        seconds = time.time() - started
-        header = (f"frame {job.frame} host {socket.gethostname()} attempt {attempt} "
-                  f"seconds {seconds:.2f} exit {code}\ncommand: {' '.join(command)}\n")
-        write_atomic(log, header + output)
-        if ok:
-            os.replace(temp, png)
-            write_atomic(job.stamp, digest)
-            return "rendered"
+    try:
+        while True:
+            check_stop()
+            attempt += 1
+            started = time.monotonic()
+            output, code, timed_out = _run_povray(command, scenes, timeout)
+            seconds = time.monotonic() - started
+            if timed_out:
+                problem = f"timed out after {timeout:g} s"
+            elif code == 0:
+                found = png_problem(temp, width, height)
+                problem = found and f"POV-Ray exited 0 but its image {found}"
+            else:
+                problem = None
+            stopped = stop_requested()
+            if stopped is not None and (code != 0 or problem):
+                problem = f"interrupted ({signal.Signals(stopped).name})"
+            state.unlink(missing_ok=True)
+            header = (f"frame {job.frame} host {socket.gethostname()} attempt {attempt} "
+                      f"seconds {seconds:.2f} exit {code}\n"
+                      + (f"failed: {problem}\n" if problem else "")
+                      + f"command: {' '.join(command)}\ncwd: {scenes}\n")
+            write_atomic(log, header + output)
+            if code == 0 and problem is None:
+                os.replace(temp, png)
+                write_atomic(job.stamp, digest)
+                return "rendered"
+            temp.unlink(missing_ok=True)
+            if stopped is not None:
+                raise Interrupted(stopped)
+            if attempt > retries:
+                tail = problem or _message_tail(output) or f"exit status {code}"
+                if attempt > 1:
+                    tail += f" ({attempt} attempts)"
+                raise RenderError(job.frame, Path(job.pov), tail, log)
+    finally:
         temp.unlink(missing_ok=True)
-        if attempt > retries:
-            raise RenderError(job.frame, pov, _message_tail(output) or f"exit status {code}", log)
+        state.unlink(missing_ok=True)
 
 
 def _message_tail(output: str) -> str:

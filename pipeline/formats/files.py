@@ -5,6 +5,10 @@ complete (``os.replace`` is atomic on POSIX), and a stage records that it finish
 its stamp last.  By hand rather than through a library: a dozen lines, and the temporary names
 must keep the extension that POV-Ray and ffmpeg look at and never match a glob for finished
 frames.
+
+A write that fails (a full disk, a file-size limit, a read-only or vanished folder) raises
+:class:`WriteError`, one line naming the file and the operating system's reason; the temporary
+file is removed, so nothing is left in place and the stage that wrote it is not stamped.
 """
 
 from __future__ import annotations
@@ -15,7 +19,43 @@ import tempfile
 from pathlib import Path
 from typing import Iterator
 
-__all__ = ["atomic_path", "write_atomic", "write_if_changed", "read_text_or_none"]
+__all__ = ["WriteError", "atomic_path", "reporting", "write_atomic", "write_if_changed",
+           "read_text_or_none"]
+
+
+class WriteError(OSError):
+    """A file could not be written: ``PATH: cannot be written: REASON`` on one line.
+
+    An ``OSError`` (``errno`` and ``strerror`` are the system's when it gave them), so whatever
+    handles file-system errors handles it, and it pickles whole (Dask sends it back).
+    """
+
+    def __init__(self, path: str | Path, reason: str, code: int | None = None):
+        reason = " ".join(str(reason).split()) or "unknown error"
+        super().__init__(code, reason)
+        self.path = Path(path)
+
+    def __str__(self) -> str:
+        return f"{self.path}: cannot be written: {self.strerror}"
+
+    def __reduce__(self):
+        return (type(self), (self.path, self.strerror, self.errno))
+
+
+@contextlib.contextmanager
+def reporting(path: str | Path) -> Iterator[None]:
+    """Turn a system error raised while writing ``path`` into a :class:`WriteError` for it.
+
+    Errors without an errno (messages this package composed itself) pass through unchanged.
+    """
+    try:
+        yield
+    except WriteError:
+        raise
+    except OSError as exc:
+        if exc.errno is None:
+            raise
+        raise WriteError(path, exc.strerror or str(exc), exc.errno) from exc
 
 
 @contextlib.contextmanager
@@ -25,28 +65,35 @@ def atomic_path(path: str | Path, suffix: str | None = None) -> Iterator[Path]:
     ``suffix`` keeps the extension that tools such as POV-Ray or ffmpeg look at (defaults to
     the target's own suffix).  The temporary name starts with '.' and contains '.partial', so
     no glob for finished frames ever matches it.
+
+    The block writes the temporary file; wrap its writes in :func:`reporting` so that a failure
+    names ``path``.  Creating the temporary file and renaming it are reported here.
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, temp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".partial{suffix or path.suffix}",
-                                dir=path.parent)
-    os.close(fd)
+    with reporting(path):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, temp = tempfile.mkstemp(prefix=f".{path.stem}.",
+                                    suffix=f".partial{suffix or path.suffix}", dir=path.parent)
+        os.close(fd)
     temp_path = Path(temp)
-    # mkstemp makes the file private (0600); outputs are ordinary files for every reader.
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(temp_path, 0o666 & ~umask)
     try:
+        with reporting(path):
+            # mkstemp makes the file private (0600); outputs are ordinary files for every reader.
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(temp_path, 0o666 & ~umask)
         yield temp_path
-        os.replace(temp_path, path)
+        with reporting(path):
+            os.replace(temp_path, path)
     finally:
-        with contextlib.suppress(FileNotFoundError):
+        # Gone already once renamed; a failure to remove it must not hide the error above.
+        with contextlib.suppress(OSError):
             temp_path.unlink()
 
 
 def write_atomic(path: str | Path, data: bytes | str) -> None:
     """Write ``data`` to ``path`` atomically."""
-    with atomic_path(path) as temp:
+    with atomic_path(path) as temp, reporting(path):
         if isinstance(data, str):
             temp.write_text(data, encoding="utf-8")
         else:

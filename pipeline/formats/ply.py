@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .files import atomic_path
+from .files import atomic_path, reporting
 
 __all__ = ["write_ply", "read_ply", "PLY_DTYPE"]
 
@@ -21,7 +21,7 @@ def write_ply(path: str | Path, records: np.ndarray) -> None:
     header = ("ply\nformat binary_little_endian 1.0\ncomment fractal morph frame points\n"
               f"element vertex {len(records)}\nproperty float x\nproperty float y\n"
               "property float z\nproperty uchar map\nend_header\n")
-    with atomic_path(path) as temp:
+    with atomic_path(path) as temp, reporting(path):
         with open(temp, "wb") as handle:
             handle.write(header.encode("ascii"))
             handle.write(np.ascontiguousarray(records, dtype=PLY_DTYPE).tobytes())

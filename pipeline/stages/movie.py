@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 
 from ..formats.contact import contact_frames, contact_sheet
 from ..formats.errors import StageFailed
+from ..formats.images import image_problem
 from ..tools.ffmpeg import MovieError, encode_movie
 
 if TYPE_CHECKING:
@@ -15,17 +16,39 @@ if TYPE_CHECKING:
 __all__ = ["compute_movie"]
 
 
+# At most this many bad frames are named in the one line that reports them.
+_NAMED = 3
+
+
+def check_frames(run: "Pipeline") -> None:
+    """Every frame the movie reads decodes completely at the configured size, or StageFailed.
+
+    The render stage re-renders frames that fail this check before the movie stage runs; a
+    frame that still fails here stops the movie rather than being dropped (ffmpeg would show
+    its neighbour twice) or shown damaged.
+    """
+    config, ws = run.config, run.ws
+    width, height = config.render.width, config.render.height
+    bad = [(k, problem) for k in range(config.frames)
+           if (problem := image_problem(ws.frame_png(k), width, height))]
+    if bad:
+        named = "; ".join(f"frame {k}: {ws.frame_png(k)} {problem}" for k, problem in bad[:_NAMED])
+        more = f"; and {len(bad) - _NAMED} more" if len(bad) > _NAMED else ""
+        raise StageFailed(f"{len(bad)} frame(s) cannot go into the movie: {named}{more}")
+
+
 def compute_movie(run: "Pipeline") -> None:
     config, ws = run.config, run.ws
     started = time.time()
+    check_frames(run)
     # The contact sheet first and the movie last: the movie is what a person waits for, so it
     # appears only when everything else of the stage is there.
     chosen = contact_frames(config.frames, config.movie.contact_frames)
     contact_sheet([ws.frame_png(k) for k in chosen], ws.contact,
                   columns=config.movie.contact_columns)
     try:
-        encode_movie(str(ws.frames_dir / "frame_%04d.png"), ws.movie, fps=config.fps,
-                     crf=config.movie.crf, frames=config.frames)
+        encode_movie(ws.frames_dir, ws.movie, fps=config.fps, crf=config.movie.crf,
+                     frames=config.frames)
     except MovieError as exc:
         raise StageFailed(str(exc)) from None
     run.say(f"movie: {ws.movie} ({config.frames} frames at {config.fps} fps), "

@@ -10,6 +10,11 @@ from pipeline.maths.ifs import IFS, default_weights
 
 REPO = Path(__file__).resolve().parent.parent
 
+# The tests run `make` as a person does, not as a sub-make of `make test`: an inherited
+# jobserver would add its own warnings to what they read.
+for _variable in ("MAKEFLAGS", "MFLAGS", "MAKELEVEL"):
+    os.environ.pop(_variable, None)
+
 
 def make_ifs(rows, name="test") -> IFS:
     """An IFS from 2-D rows [a, b, c, d, e, f]."""

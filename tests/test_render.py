@@ -114,3 +114,19 @@ def test_povray_errors_are_quoted_not_its_statistics(tmp_path):
     assert result.returncode == 1
     message = result.stderr.split("POV-Ray failed on", 1)[1]
     assert "error" in message.lower() and "Render Time" not in message
+
+
+@pytest.mark.parametrize("maps", [
+    "[[0, 0, 0, 0, 0.5, 0.5], [0, 0, 0, 0, 0.5, 0.5]]",          # one point
+    "[[0.5, 0, 0, 0, 0, 0], [0.5, 0, 0, 0, 0.5, 0]]",             # a segment, no height
+])
+@pytest.mark.parametrize("style", ["cloud", "tree"])
+def test_a_degenerate_attractor_still_films(tmp_path, write, maps, style):
+    # Its framing once divided by a zero side (a traceback in the scenes stage).
+    config = write("flat.yaml", f"name: flat\ninitial: {{maps: {maps}}}\nfinal: {{maps: {maps}}}\n"
+                   f"frames: 2\nstyle: {style}\nlocus: {{resolution: 4}}\npoints: {{count: 300}}\n"
+                   "render: {width: 32, height: 18}\n")
+    result = run_pipeline("movie", config, "--output", tmp_path / "out")
+    assert result.returncode == 0, result.stderr
+    image = read_image(tmp_path / "out" / "flat" / "frames" / "frame_0001.png")
+    assert image.shape == (18, 32, 3) and np.isfinite(image).all()

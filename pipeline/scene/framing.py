@@ -8,6 +8,8 @@ __all__ = ["scene_bounds", "trunk_roles"]
 
 # A map whose smallest singular value is below this fraction of its largest is a trunk (bark).
 _TRUNK_THIN = 0.25
+# The thinnest side a movie's framing gets, relative to its larger side.
+_MIN_SIDE = 0.02
 
 
 def scene_bounds(boxes: np.ndarray, dimension: int, *, thickness: float) -> np.ndarray:
@@ -18,6 +20,16 @@ def scene_bounds(boxes: np.ndarray, dimension: int, *, thickness: float) -> np.n
     in z.
     """
     low, high = boxes[:, 0].min(axis=0), boxes[:, 1].max(axis=0)
+    # A degenerate attractor (a point, a segment) still needs a picture and a density grid:
+    # no side in x or y is thinner than _MIN_SIDE of the larger one (or, for a point, of its
+    # distance from the origin plus one).
+    side = max(float(high[0] - low[0]), float(high[1] - low[1]))
+    if side <= 0:
+        side = 1.0 + float(np.abs(low[:2]).max())
+    for axis in range(2):
+        if high[axis] - low[axis] < _MIN_SIDE * side:
+            middle = 0.5 * (low[axis] + high[axis])
+            low[axis], high[axis] = middle - 0.5 * _MIN_SIDE * side, middle + 0.5 * _MIN_SIDE * side
     half = 0.5 * thickness * max(high[0] - low[0], high[1] - low[1], 1e-9)
     if dimension == 2:
         low[2], high[2] = -half, half

@@ -276,13 +276,17 @@ def _plan(config, output: str, makefile: str | None, jobs: int | None) -> int:
     write_key_files(ws, docs)
     drop_stamps_of_missing_outputs(ws)
     if makefile:
+        from .engine.frames import default_workers
         digests = {name: digest(doc) for name, doc in docs.items()}
         r = config.render
+        jobs = jobs or 1
+        # Make runs `jobs` groups at once; each keeps its share of the POV-Rays running.
+        per_group = max(1, (r.workers or default_workers(jobs, r.threads)) // jobs)
         render_args = (f"--style {config.style} --width {r.width} --height {r.height} "
                        f"--quality {r.quality} --antialias {r.antialias} "
                        f"--threads {r.threads} --retries {r.retries} --timeout {r.timeout} "
-                       f"--stage-digest {digests['render']}")
+                       f"--workers {per_group} --stage-digest {digests['render']}")
         write_if_changed(makefile, make_include(ws, frames=config.frames, digests=digests,
-                                                jobs=jobs or 1, render_args=render_args,
+                                                jobs=jobs, render_args=render_args,
                                                 executor=r.executor))
     return 0

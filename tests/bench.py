@@ -114,42 +114,59 @@ def make(goal: str, output: Path, config: str = "cloud.yaml") -> tuple[float, in
     return time.perf_counter() - started, peak, err
 
 
-def bench_movie() -> None:
-    config = load_config("cloud.yaml")
-    print(f"\n## make movie on configs/cloud.yaml ({config.frames} frames, "
-          f"{config.render.width} x {config.render.height}, {config.fps} fps; "
-          "goal: <= 300 s, <= 10% outside POV-Ray and ffmpeg, < 2 GB)")
+def povray_figures(logs: Path) -> tuple[float, float, int]:
+    """From POV-Ray's own logs: its CPU-seconds, the wall time from the first frame's start to
+    the last one's end, and the frame count."""
+    cpu, starts, ends = 0.0, [], []
+    for log in sorted(logs.glob("frame_*.log")):
+        text = log.read_text()
+        cpu += sum(float(x) for x in re.findall(r"([0-9.]+) CPU-seconds total", text))
+        head = re.search(r"seconds ([0-9.]+) exit \d+ started ([0-9.]+)", text)
+        starts.append(float(head.group(2)))
+        ends.append(float(head.group(2)) + float(head.group(1)))
+    return cpu, max(ends) - min(starts), len(starts)
+
+
+def bench_movie(name: str = "cloud.yaml", *, default: bool = True) -> None:
+    config = load_config(name)
+    cores = os.cpu_count() or 1
+    goals = ("goal: <= 30 s, render efficiency >= 0.85, <= 5% outside POV-Ray and ffmpeg, "
+             "< 2 GB, no-op <= 0.2 s" if default else "goal: render efficiency >= 0.85")
+    print(f"\n## make movie on configs/{name} from nothing ({config.frames} frames, "
+          f"{config.render.width} x {config.render.height}, {config.style}; {goals})")
     with tempfile.TemporaryDirectory() as folder:
         out = Path(folder)
-        wall, peak, err = make("movie", out)
+        wall, peak, err = make("movie", out, name)
         root = out / config.name
         # What each stage reported about itself ("NAME: stage ... 1.2 s").
         for line in err.splitlines():
             match = re.match(rf"{config.name}: (\w+).*?([0-9.]+) s\b", line)
             if match and match.group(1) != "render":
                 print(f"- {match.group(1):<7} {float(match.group(2)):6.1f} s  ({line.split(': ', 1)[1]})")
-        povray = [float(re.search(r"seconds ([0-9.]+)", p.read_text()).group(1))
-                  for p in sorted((root / "logs").glob("frame_*.log"))]
-        jobs = os.cpu_count() or 1
+        cpu, render_wall, frames = povray_figures(root / "logs")
+        # Render efficiency: POV-Ray's own CPU-seconds over the cores the render phase held.
+        efficiency = cpu / (render_wall * cores)
+        print(f"- render: POV-Ray used {cpu:.1f} CPU-s for {frames} frames in {render_wall:.1f} s "
+              f"of wall on {cores} cores: efficiency {efficiency:.2f} "
+              f"[{'ok' if efficiency >= 0.85 else 'LOW'} vs 0.85]")
+        if not default:
+            return
         started = time.perf_counter()
         subprocess.run(["ffmpeg", "-v", "error", "-y", "-framerate", str(config.fps), "-i",
                         str(root / "frames" / "frame_%04d.png"), "-c:v", "libx264", "-pix_fmt",
                         "yuv420p", "-crf", str(config.movie.crf), str(out / "x.mp4")],
                        check=True)
         ffmpeg = time.perf_counter() - started
-        noop, _, _ = make("movie", out)
-        # POV-Ray runs `jobs` frames at a time, so it occupies about sum/jobs of the wall time;
-        # the rest is Python, Make and process start-up.
-        outside = wall - sum(povray) / jobs - ffmpeg
-        print(f"- POV-Ray: {sum(povray):.1f} s over {len(povray)} frames "
-              f"({np.mean(povray):.2f} s a frame, {jobs} at a time); ffmpeg {ffmpeg:.1f} s")
-        print(f"- total wall {wall:6.1f} s  [{'ok' if wall <= 300 else 'SLOW'} vs 300 s]")
-        print(f"- outside POV-Ray and ffmpeg: {outside:.1f} s = {outside / wall:.1%} of wall "
-              f"[{'ok' if outside / wall <= 0.10 else 'OVER'} vs 10%]")
+        noop, _, _ = make("movie", out, name)
+        # The rest is the stages before the render, Python, Make and process start-up.
+        outside = wall - render_wall - ffmpeg
+        print(f"- total wall {wall:6.1f} s  [{'ok' if wall <= 30 else 'SLOW'} vs 30 s]")
+        print(f"- outside POV-Ray and ffmpeg ({ffmpeg:.1f} s): {outside:.1f} s = "
+              f"{outside / wall:.1%} of wall [{'ok' if outside / wall <= 0.05 else 'OVER'} vs 5%]")
         print(f"- peak memory of the whole process tree: {peak / 2**20:.0f} MiB "
               f"[{'ok' if peak < 2 * 2**30 else 'OVER'} vs 2 GiB]")
         print(f"- a second make movie, nothing changed: {noop:.2f} s "
-              f"[{'ok' if noop < 2 else 'SLOW'} vs 2 s]")
+              f"[{'ok' if noop <= 0.2 else 'SLOW'} vs 0.2 s]")
 
 
 def bench_scaling() -> None:
@@ -219,6 +236,7 @@ def main() -> int:
     print(f"# Benchmark on {machine()}")
     bench_locus()
     bench_movie()
+    bench_movie("sierpinski-tree.yaml", default=False)
     bench_scaling()
     bench_many_maps()
     return 0

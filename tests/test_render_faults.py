@@ -253,7 +253,7 @@ def _start(command: str, out: Path, fake: Path) -> subprocess.Popen:
     else:
         args = ["render-frame", str(out / NAME), "0", "1", "--style", "points", "--width", "160",
                 "--height", "90", "--quality", "9", "--antialias", "0", "--threads", "1",
-                "--retries", "3", "--timeout", "600", "--stage-digest", "test"]
+                "--retries", "3", "--timeout", "600", "--workers", "1", "--stage-digest", "test"]
     return subprocess.Popen([sys.executable, "-m", "pipeline", *args], cwd=REPO,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env={**os.environ, "POVRAY": str(fake)})
@@ -373,7 +373,7 @@ def test_two_render_frame_commands_share_their_frames(tmp_path):
     args = [sys.executable, "-m", "pipeline", "render-frame", str(out / NAME), "0", "1", "2",
             "3", "--style", "points", "--width", "160", "--height", "90", "--quality", "9",
             "--antialias", "0", "--threads", "1", "--retries", "3", "--timeout", "600",
-            "--stage-digest", "test"]
+            "--workers", "2", "--stage-digest", "test"]
     processes = [subprocess.Popen(args, cwd=REPO, stderr=subprocess.PIPE, text=True,
                                   env={**os.environ, "POVRAY": str(fake)}) for _ in range(2)]
     outputs = [p.communicate(timeout=120)[1] for p in processes]

@@ -35,8 +35,10 @@ def _is_type_checking(node: ast.If) -> bool:
         (isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING")
 
 
-def _imported(module: str, source: str) -> set[str]:
+@lru_cache(maxsize=None)
+def _imported(module: str) -> frozenset[str]:
     """The modules of this package that ``module``'s source imports, anywhere in it."""
+    source = _module_file(module).read_text(encoding="utf-8")
     package = module if _module_file(module).name == "__init__.py" else module.rpartition(".")[0]
     found: set[str] = set()
 
@@ -64,7 +66,7 @@ def _imported(module: str, source: str) -> set[str]:
             visit(child)
 
     visit(ast.parse(source))
-    return {m for m in found if _module_file(m) is not None}
+    return frozenset(m for m in found if _module_file(m) is not None)
 
 
 @lru_cache(maxsize=None)
@@ -77,7 +79,7 @@ def code_closure(module: str) -> tuple[str, ...]:
         if name in seen:
             continue
         seen.add(name)
-        todo.extend(_imported(name, _module_file(name).read_text(encoding="utf-8")) - seen)
+        todo.extend(_imported(name) - seen)
     # A package's __init__ is imported on the way to its modules; it holds only a docstring.
     return tuple(sorted(m for m in seen if m == module or _module_file(m).name != "__init__.py"))
 

@@ -24,6 +24,18 @@ __all__ = ["render_local", "parse_frame_range", "shard_frames", "parse_shard", "
            "render_frame_command"]
 
 
+# POV-Ray 3.7 idles through most of a small frame's wall time (its front end waits at start-up:
+# 0.63 s of wall for 0.009 s of CPU on a one-sphere scene; a default cloud frame is about 0.35
+# CPU-seconds in a second of wall), so several run per core to keep the cores busy.  Memory is
+# what bounds it: a few tens of MB per POV-Ray at the shipped sizes.
+POVRAY_PER_CORE = 4
+
+
+def default_workers(cores: int, threads: int) -> int:
+    """POV-Ray processes at once when render.workers is 0: POVRAY_PER_CORE per core."""
+    return max(1, POVRAY_PER_CORE * cores // max(1, threads))
+
+
 def render_local(jobs: Iterable[FrameJob], *, workers: int, threads: int, retries: int,
                  timeout: float, progress: bool = True) -> tuple[int, list[RenderError]]:
     """Render frames here, ``workers`` POV-Ray processes of ``threads`` threads at a time.
@@ -179,6 +191,8 @@ def render_frame_parser() -> argparse.ArgumentParser:
                      help="further attempts after a failure")
     sub.add_argument("--timeout", type=float, required=True,
                      help="seconds one POV-Ray run may take (render.timeout)")
+    sub.add_argument("--workers", type=int, required=True,
+                     help="POV-Ray processes this group runs at once")
     sub.add_argument("--stage-digest", required=True,
                      help="the render stage's digest (settings, styles, code)")
     return sub
@@ -200,23 +214,16 @@ def render_frame_command(argv: list[str]) -> int:
     settings = {"width": args.width, "height": args.height, "quality": args.quality,
                 "antialias": args.antialias}
     remove_stale_partials(ws.frames_dir, timeout=args.timeout)
-    status = 0
-    # Frames another process is rendering (two makes of one config) come last, waited for.
     jobs = [frame_job(ws, int(frame), style=args.style, settings=settings,
                       stage_digest=args.stage_digest, scenes_dir=SCENES_DIR)
             for frame in args.frames]
-    busy = []
-    for blocking, batch in ((False, jobs), (True, busy)):
-        for job in batch:
-            try:
-                outcome = render_frame(job, threads=args.threads, retries=args.retries,
-                                       timeout=args.timeout, blocking=blocking)
-            except RenderError as exc:
-                print(f"error: {exc}", file=sys.stderr)
-                status = 1
-                continue
-            if outcome == "busy":
-                busy.append(job)
-            elif outcome == "skipped":
-                os.utime(job.png)
-    return status
+    # Frames another process is rendering (two makes of one config) come last, waited for.
+    _, errors = render_local(jobs, workers=args.workers, threads=args.threads,
+                             retries=args.retries, timeout=args.timeout, progress=False)
+    for error in errors:
+        print(f"error: {error}", file=sys.stderr)
+    failed = {error.frame for error in errors}
+    for job in jobs:
+        if job.frame not in failed:
+            os.utime(job.png)
+    return 1 if errors else 0

@@ -23,7 +23,7 @@ from ..maths.morph import MorphFamily, build_morph
 from ..maths.parallel import usable_cores
 from ..stages.graph import Stage, stage
 from ..tools.povray import FrameJob, frame_job
-from .frames import render_local
+from .frames import default_workers, render_local
 from .keys import digest, is_fresh, key_documents, locked, write_key_files
 
 __all__ = ["Pipeline", "stage_function"]
@@ -156,8 +156,7 @@ class Pipeline:
                                   f"{exc}") from None
             where = f"dask at {address}" if address else "dask on SLURM"
         else:
-            # workers x POV-Ray threads <= cores
-            workers = workers or settings.workers or max(1, usable_cores() // threads)
+            workers = workers or settings.workers or default_workers(usable_cores(), threads)
             rendered, errors = render_local(jobs, workers=workers, threads=threads,
                                             retries=settings.retries, timeout=settings.timeout,
                                             progress=progress and not self.quiet)

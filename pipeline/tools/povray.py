@@ -354,7 +354,7 @@ def _render_locked(job: FrameJob, digest: str, *, threads: int, retries: int,
         while True:
             check_stop()
             attempt += 1
-            started = time.monotonic()
+            started, began = time.monotonic(), time.time()
             output, code, timed_out = _run_povray(command, scenes, timeout)
             seconds = time.monotonic() - started
             if timed_out:
@@ -369,7 +369,7 @@ def _render_locked(job: FrameJob, digest: str, *, threads: int, retries: int,
                 problem = f"interrupted ({signal.Signals(stopped).name})"
             state.unlink(missing_ok=True)
             header = (f"frame {job.frame} host {socket.gethostname()} attempt {attempt} "
-                      f"seconds {seconds:.2f} exit {code}\n"
+                      f"seconds {seconds:.2f} exit {code} started {began:.3f}\n"
                       + (f"failed: {problem}\n" if problem else "")
                       + f"command: {' '.join(command)}\ncwd: {scenes}\n")
             write_atomic(log, header + output)

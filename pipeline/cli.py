@@ -204,7 +204,8 @@ def _check(config) -> int:
           f"style {config.style}")
     r = config.render
     print(f"  render    {r.width} x {r.height}, quality {r.quality}, antialias {r.antialias}")
-    print(f"  locus     {config.locus.resolution}^2 cells, tolerance {config.locus.tolerance}")
+    print(f"  locus     {config.locus.resolution}^2 cells, tolerance {config.locus.tolerance}, "
+          f"{config.locus.refine}")
     print(f"  path      {config.path.mode}, ease {config.path.ease}")
     return 0
 

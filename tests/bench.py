@@ -239,6 +239,8 @@ def main() -> int:
     bench_movie("sierpinski-tree.yaml", default=False)
     bench_scaling()
     bench_many_maps()
+    from tests.bench_locus import bench_adaptive_locus
+    bench_adaptive_locus()
     return 0
 
 

@@ -15,7 +15,7 @@ def test_the_largest_accepted_map_count_stays_within_the_memory_bound():
     # A grid of MAX_MAPS small squares, morphed into a slightly shrunk copy: the map pairing
     # (an assignment over MAX_MAPS^2 costs) and certified connectedness of a batch of IFS.
     code = textwrap.dedent(f"""
-        import math, resource
+        import math
         import numpy as np
         from pipeline.maths.connectivity import connected_batch
         from pipeline.maths.ifs import IFS, default_weights
@@ -31,7 +31,9 @@ def test_the_largest_accepted_map_count_stays_within_the_memory_bound():
         family = build_morph(a, b)
         u = np.array([0.0, 1.0, 0.0, 1.0])
         verdict = connected_batch(family.linear(u), family.translation(u[::-1]))
-        print(verdict.tolist(), resource.getrusage(resource.RUSAGE_SELF).ru_maxrss // 1024)
+        # VmHWM, not ru_maxrss: on Linux a child keeps its parent's high-water mark.
+        peak = next(line for line in open("/proc/self/status") if line.startswith("VmHWM"))
+        print(verdict.tolist(), int(peak.split()[1]) // 1024)
     """)
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                             timeout=300, check=True)

@@ -157,6 +157,10 @@ class PointsSettings:
 class LocusSettings:
     resolution: int = setting(64, _integer(4, 1024))
     tolerance: float = setting(DEFAULT_TOLERANCE, _real(0.0, 0.05, open_low=True))
+    # adaptive: decide a coarse lattice (at least 64 x 64), then only the cells near the
+    # locus' boundary or with a weak certificate (pipeline/maths/locus.py); identical to full
+    # up to resolution 126.  full: decide every cell.
+    refine: str = setting("adaptive", _choice("adaptive", "full"))
 
 
 @dataclass(frozen=True)

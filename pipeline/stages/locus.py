@@ -18,9 +18,10 @@ def compute_locus(run: "Pipeline") -> None:
     settings = run.config.locus
     started = time.time()
     locus = connectedness_locus(run.family, resolution=settings.resolution,
-                                tolerance=settings.tolerance)
+                                tolerance=settings.tolerance, refine=settings.refine)
     seconds = time.time() - started
     write_locus(run.ws.locus_npz, locus)
-    run.say(f"locus {locus.connected.shape[1]} x {locus.connected.shape[0]}: "
-            f"{locus.connected.mean():.0%} connected, {seconds:.1f} s "
-            f"({locus.connected.size / max(seconds, 1e-9):.0f} cells/s)")
+    decided = int(locus.decided.sum()) if locus.decided is not None else locus.connected.size
+    run.say(f"locus {locus.connected.shape[1]} x {locus.connected.shape[0]} "
+            f"({settings.refine}): {locus.connected.mean():.0%} connected, {seconds:.1f} s, "
+            f"{decided} cells decided ({decided / max(seconds, 1e-9):.0f} cells/s)")

@@ -232,6 +232,31 @@ def bench_many_maps() -> None:
               f"{process.returncode}, peak {peak / 2**20:.0f} MiB  [{'ok' if ok else 'OVER'}]")
 
 
+def bench_hd_frames() -> None:
+    """One 1920 x 1080 frame per style, antialiased, and what the default movie would cost."""
+    import yaml
+    print("\n## One 1920 x 1080 frame per style (antialias 0.3, twice the points), and the "
+          "default movie at 1080p")
+    cores = os.cpu_count() or 1
+    for name in ("cloud.yaml", "sierpinski-tree.yaml", "dragon-sierpinski.yaml"):
+        doc = yaml.safe_load((REPO / "configs" / name).read_text())
+        doc.setdefault("render", {}).update(width=1920, height=1080, antialias=0.3)
+        doc.setdefault("points", {})["count"] = 2 * load_config(name).points.count
+        with tempfile.TemporaryDirectory() as folder:
+            config_file = Path(folder) / name
+            config_file.write_text(yaml.safe_dump(doc))
+            config = load_config(config_file)
+            pipeline = Pipeline(config, Path(folder) / "out", quiet=True)
+            frame = config.frames // 2
+            pipeline.update("render", [frame], progress=False)
+            cpu, wall, _ = povray_figures(pipeline.ws.logs_dir)
+            movie = config.frames * cpu / cores
+            print(f"- {config.style:<7} ({name}): {cpu:.1f} CPU-s, {wall:.1f} s of wall; "
+                  f"{config.frames} frames on this machine ({cores} cores) about "
+                  f"{movie / 60:.1f} min, per node of a cluster N cores: {config.frames * cpu:.0f}"
+                  " / N core-seconds")
+
+
 def main() -> int:
     print(f"# Benchmark on {machine()}")
     bench_locus()
@@ -241,6 +266,7 @@ def main() -> int:
     bench_many_maps()
     from tests.bench_locus import bench_adaptive_locus
     bench_adaptive_locus()
+    bench_hd_frames()
     return 0
 
 

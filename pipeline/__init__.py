@@ -3,7 +3,7 @@
 The package is built in floors; each imports only the floors below it:
 
 - ``maths``   the mathematical core (IFS and chaos game, polar decomposition, the morph family
-              T(u, v), connectedness, the locus, the path): numpy and scipy only;
+              T(u, v), connectedness, the locus, the path): numpy, scipy and numba only;
 - ``formats`` files in and out: configs, IFS files, PLY, images, the stages' artefacts;
 - ``scene``   POV-Ray scene text and data (numbers only into SDL);
 - ``tools``   the external programs: POV-Ray, ffmpeg, Dask, SLURM;

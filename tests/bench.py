@@ -266,6 +266,8 @@ def main() -> int:
     bench_many_maps()
     from tests.bench_locus import bench_adaptive_locus
     bench_adaptive_locus()
+    from tests.bench_chaos import bench_chaos_game
+    bench_chaos_game()
     bench_hd_frames()
     return 0
 

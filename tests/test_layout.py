@@ -63,8 +63,9 @@ def test_no_import_cycles():
 @pytest.mark.parametrize("module", [m for m in modules() if m.startswith("pipeline.maths.")])
 def test_the_maths_imports_no_io(module):
     assert not third_party_imports(module) & NOT_IN_MATHS, module
-    assert third_party_imports(module) <= {"numpy", "scipy", "dataclasses", "typing", "itertools",
-                                           "math", "multiprocessing", "os", "concurrent"}
+    assert third_party_imports(module) <= {"numpy", "scipy", "numba", "dataclasses", "typing",
+                                           "itertools", "math", "multiprocessing", "os",
+                                           "concurrent"}
 
 
 def test_fast_paths_load_no_third_party_library():

@@ -18,9 +18,15 @@ __all__ = [
     "default_weights",
     "fixed_point",
     "chaos_game",
+    "load_compiled_chaos_game",
     "attractor_bbox",
 ]
 
+# Loading numba and the compiled loop costs a process about 0.5 s and 130 MB; below this many
+# points a call numpy's loop takes under 0.1 s, so the compiled loop is loaded only by a call of
+# at least this many points (or by load_compiled_chaos_game), and then serves every call.
+COMPILED_MIN_POINTS = 1_000_000
+_compiled_loop = None  # pipeline.maths.chaos.run_chaos_game, once loaded
 
 
 @dataclass(frozen=True, eq=False)
@@ -83,11 +89,15 @@ def chaos_game(ifs: IFS, n_points: int, *, rng: np.random.Generator,
                chains: int = 2048, burn_in: int = 40) -> tuple[np.ndarray, np.ndarray]:
     """Points of the attractor by the chaos game, with the map that produced each.
 
-    Runs ``chains`` independent chains side by side (vectorised) from the fixed point of map 0,
-    which already lies on the attractor; ``burn_in`` steps make the chains independent of the
+    Runs ``chains`` independent chains side by side from the fixed point of map 0, which
+    already lies on the attractor; ``burn_in`` steps make the chains independent of the
     start.  With the same ``rng`` state, IFS whose maps are close give points that are close
     (each point is T_w(x0) for the same random word w), which is what keeps animation frames
     free of flicker.
+
+    The loop is compiled (``pipeline.maths.chaos``, numba) for 1- to 4-D IFS, from
+    ``COMPILED_MIN_POINTS`` points or once loaded, and gives bit for bit the points, maps and
+    final ``rng`` state of the numpy loop, ``_chaos_game_numpy``, which runs every other call.
 
     Returns
     -------
@@ -95,6 +105,48 @@ def chaos_game(ifs: IFS, n_points: int, *, rng: np.random.Generator,
     maps : (n_points,) uint8 ndarray
         The index of the last map applied: point k lies in the attractorlet T_maps[k](A).
     """
+    chains = max(1, min(chains, n_points))
+    steps = -(-n_points // chains)
+    cumulative = np.cumsum(ifs.weights)
+    cumulative[-1] = 1.0
+    if (not _compiled_applies(ifs, n_points, burn_in, cumulative, rng)
+            or (_compiled_loop is None and n_points < COMPILED_MIN_POINTS)):
+        return _chaos_game_numpy(ifs, n_points, rng=rng, chains=chains, burn_in=burn_in)
+    points, produced = load_compiled_chaos_game()(
+        ifs.linear, ifs.translation, cumulative, fixed_point(ifs.linear[0], ifs.translation[0]),
+        rng, chains=chains, steps=steps, burn_in=burn_in)
+    # Interleaved steps and chains, so that any prefix of the result samples the whole attractor.
+    return points[:n_points], produced[:n_points]
+
+
+def load_compiled_chaos_game():
+    """Load the compiled loop now (import numba, load its cached kernels or compile them), so
+    that every later call in this process, and in processes forked from it, uses it whatever
+    its size.  A parent that is about to fork workers calls this once instead of each worker."""
+    global _compiled_loop
+    if _compiled_loop is None:
+        from . import chaos  # numba: loaded only by processes that need it
+        chaos.load()
+        _compiled_loop = chaos.run_chaos_game
+    return _compiled_loop
+
+
+def _compiled_applies(ifs: IFS, n_points: int, burn_in: int, cumulative: np.ndarray,
+                      rng: np.random.Generator) -> bool:
+    """Whether the compiled loop reproduces the numpy version for this call exactly."""
+    return (n_points > 0 and burn_in >= 0 and isinstance(rng, np.random.Generator)
+            and ifs.dimension in (1, 2, 3, 4)
+            and 1 <= ifs.n_maps <= 256 and len(cumulative) == ifs.n_maps
+            and all(a.dtype == np.float64 for a in (ifs.linear, ifs.translation, cumulative))
+            # searchsorted is a count of the entries <= u only on a sorted array
+            and bool(np.all(np.isfinite(cumulative)))
+            and bool(np.all(cumulative[1:-1] >= cumulative[:-2])))
+
+
+def _chaos_game_numpy(ifs: IFS, n_points: int, *, rng: np.random.Generator,
+                      chains: int = 2048, burn_in: int = 40) -> tuple[np.ndarray, np.ndarray]:
+    """The chaos game in numpy, vectorised over the chains: the reference the compiled loop
+    reproduces, and the loop of every call that does not take the compiled one."""
     chains = max(1, min(chains, n_points))
     steps = -(-n_points // chains)
     cumulative = np.cumsum(ifs.weights)

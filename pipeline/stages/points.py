@@ -11,7 +11,7 @@ import numpy as np
 from ..formats.bounds_npz import write_bounds
 from ..formats.path_csv import read_path
 from ..formats.ply import PLY_DTYPE, write_ply
-from ..maths.ifs import IFS, chaos_game
+from ..maths.ifs import COMPILED_MIN_POINTS, IFS, chaos_game, load_compiled_chaos_game
 from ..maths.parallel import interleaved_map
 from ..maths.path import PlannedPath
 from ..scene.framing import trunk_roles
@@ -58,6 +58,9 @@ def compute_points(run: "Pipeline") -> None:
     frames = run.config.frames
     boxes = np.empty((frames, 2, 3))
     roles = np.empty((frames, run.family.n_maps))
+    if frames * run.config.points.count >= COMPILED_MIN_POINTS:
+        # Loaded once here, before the workers fork, rather than once in each of them.
+        load_compiled_chaos_game()
     # Frames are independent: one share per core, or all but one core would sit idle.
     for share, (b, r) in interleaved_map(_points_of_frames, frames, run, planned):
         boxes[share], roles[share] = b, r

@@ -63,7 +63,7 @@ def test_the_make_include_has_a_goal_and_a_rule_per_stage(tmp_path):
         assert f"\n{s.make_goal}: " in text, s.make_goal
         if not s.per_frame:
             assert f"\n{root}/.stamps/{s.name}.key: " in text, s.name
-    assert text.count("render-frame $(D)") == 8            # 4 groups per job, 2 jobs
+    assert text.count("render-frame $(D)") == 2            # a group of frames per job
 
 
 def _checkout_copy(tmp_path):

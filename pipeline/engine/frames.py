@@ -28,7 +28,7 @@ __all__ = ["render_local", "parse_frame_range", "shard_frames", "parse_shard", "
 # 0.63 s of wall for 0.009 s of CPU on a one-sphere scene; a default cloud frame is about 0.35
 # CPU-seconds in a second of wall), so several run per core to keep the cores busy.  Memory is
 # what bounds it: a few tens of MB per POV-Ray at the shipped sizes.
-POVRAY_PER_CORE = 4
+POVRAY_PER_CORE = 8
 
 
 def default_workers(cores: int, threads: int) -> int:

@@ -55,10 +55,11 @@ def make_include(ws: Workspace, *, frames: int, digests: dict[str, str], jobs: i
             rules += [f"$({variable}) &: {prerequisites}",
                       f"\t$(PIPE) {s.name} $(CONFIG) --output $(OUTPUT) --quiet", ""]
             continue
-        # Interleaved groups, one POV-Ray at a time per group: neighbouring frames cost about
-        # the same, so the groups balance, and one Python process per group instead of per
-        # frame keeps the time outside POV-Ray small.
-        count = max(1, min(frames, 4 * max(1, jobs)))
+        # One group per job, interleaved: neighbouring frames cost about the same, so the
+        # groups balance; each runs its share of the POV-Rays at once (render-frame --workers),
+        # and one Python process per group keeps the time outside POV-Ray small.  (Smaller
+        # groups cost a ragged end each: efficiency 0.74 with four per job against 0.79.)
+        count = max(1, min(frames, max(1, jobs)))
         for g in range(count):
             members = list(range(g, frames, count))
             rules += [f"{' '.join(targets[k] for k in members)} &: {prerequisites}",

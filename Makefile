@@ -41,9 +41,12 @@ $(if $(call unsafe,CONFIG),$(call refuse,CONFIG))
 $(if $(call unsafe,CURDIR),$(call refuse,CURDIR))
 PLAN := $(OUTPUT)/.make/$(subst /,__,$(CONFIG)).mk
 include $(PLAN)
-# Always re-planned: it rewrites the stage keys whose inputs changed, and itself only when
-# something changed, which makes Make restart with the new keys.
-$(PLAN): FORCE | $(SETUP) tools
+# Re-planned when what the plan was made from changed (PLAN_DEPS, which the plan lists: the
+# config, its IFS files, the package's code, the styles), when one of those is gone, or with
+# another -j; the plan rewrites the stage keys whose inputs changed, which makes Make restart.
+$(PLAN): $(if $(PLAN_DEPS),$(wildcard $(PLAN_DEPS)),FORCE) \
+         $(if $(filter-out $(wildcard $(PLAN_DEPS)),$(PLAN_DEPS)),FORCE) \
+         $(if $(filter $(JOBS),$(PLAN_JOBS)),,FORCE) | $(SETUP) tools
 	@$(PIPE) plan $(CONFIG) --output $(OUTPUT) --makefile $@ --jobs $(JOBS)
 endif
 

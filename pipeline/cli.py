@@ -10,6 +10,7 @@ could not render) exits 1.
 from __future__ import annotations
 
 import argparse
+import os
 import json
 import sys
 from pathlib import Path
@@ -289,5 +290,7 @@ def _plan(config, output: str, makefile: str | None, jobs: int | None) -> int:
                        f"--workers {per_group} --stage-digest {digests['render']}")
         write_if_changed(makefile, make_include(ws, frames=config.frames, digests=digests,
                                                 jobs=jobs, render_args=render_args,
-                                                executor=r.executor))
+                                                executor=r.executor, sources=config.sources))
+        # Make re-plans when a source is newer than the include: say it is up to date now.
+        os.utime(makefile)
     return 0

@@ -62,7 +62,11 @@ def test_the_make_include_has_a_goal_and_a_rule_per_stage(tmp_path):
     for s in STAGES:
         assert f"\n{s.make_goal}: " in text, s.make_goal
         if not s.per_frame:
-            assert f"\n{root}/.stamps/{s.name}.key: " in text, s.name
+            # The stamp and the stage's own outputs are the targets of one rule.
+            targets = " ".join([f"{root}/.stamps/{s.name}.key"]
+                               + [str(root / w.format(name=root.name)) for w in s.writes
+                                  if "{frame}" not in w])
+            assert f"\n{targets} &: " in text, s.name
     assert text.count("render-frame $(D)") == 2            # a group of frames per job
 
 
@@ -103,13 +107,31 @@ def test_editing_a_stages_code_makes_it_and_what_follows_stale(tmp_path, module,
 @pytest.mark.slow
 def test_a_missing_output_makes_its_stage_run_again(tmp_path):
     out = tmp_path / "out"
-    run = lambda: subprocess.run(["make", "path", f"CONFIG={CONFIG}", f"OUTPUT={out}"],
-                                 cwd=REPO, capture_output=True, text=True, check=True)
-    run()
+    run = lambda goal: subprocess.run(["make", goal, f"CONFIG={CONFIG}", f"OUTPUT={out}"],
+                                      cwd=REPO, capture_output=True, text=True, check=True)
+    run("path")
     (out / "points-dragon" / "locus.png").unlink()
-    again = run()
-    assert "pipeline path " in again.stdout
+    assert "pipeline path " in run("path").stdout
     assert (out / "points-dragon" / "locus.png").is_file()
+    # Through a later goal too, and then nothing is left to do.
+    run("scenes")
+    (out / "points-dragon" / "locus.png").unlink()
+    assert "pipeline path " in run("scenes").stdout
+    assert (out / "points-dragon" / "locus.png").is_file()
+    assert "Nothing to be done" in run("scenes").stdout
+
+
+@pytest.mark.slow
+def test_a_no_op_make_runs_no_python(tmp_path):
+    # The plan is remade only when what it was made from changed: a no-op `make` starts no
+    # process of the pipeline (`make bench` times it).
+    out = tmp_path / "out"
+    subprocess.run(["make", "path", f"CONFIG={CONFIG}", f"OUTPUT={out}"], cwd=REPO,
+                   capture_output=True, text=True, check=True)
+    again = subprocess.run(["make", "path", f"CONFIG={CONFIG}", f"OUTPUT={out}", "--debug=b"],
+                           cwd=REPO, capture_output=True, text=True, check=True)
+    assert "pipeline" not in again.stdout.replace("Nothing to be done", "")
+    assert "Must remake target '/" not in again.stdout     # no file, the plan included
 
 
 def test_two_configs_with_one_name_in_one_output_are_refused(tmp_path, write):

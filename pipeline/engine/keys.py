@@ -88,7 +88,8 @@ def make_prerequisites(ws: Workspace, s: Stage, frames: int) -> list[Path]:
 
     A stage after a per-frame stage waits for every frame; a per-frame stage for the stamps of
     the stages before it; any other stage for its own key file and those of all stages before
-    it, so that one process brings the whole chain up to date.
+    it, so that one process brings the whole chain up to date, and for the outputs of the
+    stages before it, so that one deleted upstream output is made again by any later goal.
     """
     own = [ws.key_file(s.name)]
     per_frame = [stage(up) for up in s.after if stage(up).per_frame]
@@ -97,26 +98,32 @@ def make_prerequisites(ws: Workspace, s: Stage, frames: int) -> list[Path]:
                 for up in per_frame for k in range(frames)] + own
     if s.per_frame:
         return [ws.stamp(up) for up in s.after] + own
-    return [ws.key_file(up.name) for up in upstream(s.name)] + own
+    before = upstream(s.name)
+    return ([ws.key_file(up.name) for up in before]
+            + [path for up in before for path in stage_outputs(ws, up)] + own)
 
 
 def is_fresh(ws: Workspace, s: Stage, want: str, frames: int) -> bool:
     """Its stamp holds ``want`` and its outputs are there.
 
-    Agrees with Make, which compares times: a fresh stamp older than one of its prerequisites
-    (a key rewritten by an edit that was then undone, a frame that was only touched) is
+    Agrees with Make, which compares times: a fresh stage whose stamp or outputs (its targets in
+    the Make include) are older than one of its prerequisites (a key rewritten by an edit that
+    was then undone, an upstream output made again, a frame that was only touched) has them
     touched, or Make would run the stage at every ``make``.
     """
     stamp = ws.stamp(s.name)
     if read_text_or_none(stamp) != want:
         return False
-    if not all(path.is_file() for path in stage_outputs(ws, s)):
+    outputs = stage_outputs(ws, s)
+    if not all(path.is_file() for path in outputs):
         return False
-    mtime = stamp.stat().st_mtime
+    targets = [stamp, *outputs]
+    oldest = min(path.stat().st_mtime for path in targets)
     for path in make_prerequisites(ws, s, frames):
         with contextlib.suppress(FileNotFoundError):
-            if path.stat().st_mtime > mtime:
-                os.utime(stamp)
+            if path.stat().st_mtime > oldest:
+                for target in targets:
+                    os.utime(target)
                 break
     return True
 

@@ -303,6 +303,8 @@ class MorphConfig:
     settings: Settings
     initial: IFS
     final: IFS
+    sources: tuple[Path, ...] = ()
+    """The files it was read from: the config and its IFS files."""
 
     def __getattr__(self, name: str) -> Any:
         # Only reached for names that are not fields: the settings' keys.
@@ -350,18 +352,19 @@ def _existing_file(candidate: Path) -> bool:
         return False
 
 
-def _load_ifs_reference(value: str | dict, config_path: Path, key: str) -> IFS:
+def _load_ifs_reference(value: str | dict, config_path: Path, key: str) -> tuple[IFS, Path | None]:
+    """The IFS a config key names, and the file it came from (None when inline)."""
     origin = str(config_path)
     if isinstance(value, dict):
         try:
-            return parse_ifs(value, origin=origin, default_name=key)
+            return parse_ifs(value, origin=origin, default_name=key), None
         except InputError as exc:
             raise exc.under(key) from None
     if value:
         for base in (config_path.parent, CONFIG_DIR):
             candidate = base / value
             if _existing_file(candidate):
-                return load_ifs(candidate)
+                return load_ifs(candidate), candidate
     raise InputError(origin, key, f"IFS file not found (relative to {config_path.parent} or "
                      f"{CONFIG_DIR})", value)
 
@@ -381,8 +384,8 @@ def load_config(argument: str | Path) -> MorphConfig:
         raise InputError(origin, None, "must be a mapping of config keys (name, initial, "
                          "final, ...), got a mapping with none of them")
     settings = _validate(doc, Settings, origin)
-    initial = _load_ifs_reference(settings.initial, path, "initial")
-    final = _load_ifs_reference(settings.final, path, "final")
+    initial, initial_file = _load_ifs_reference(settings.initial, path, "initial")
+    final, final_file = _load_ifs_reference(settings.final, path, "final")
     if initial.dimension != final.dimension:
         raise InputError(origin, "final", f"IFS dimensions differ: initial is "
                          f"{initial.dimension}-D, final is {final.dimension}-D")
@@ -404,4 +407,6 @@ def load_config(argument: str | Path) -> MorphConfig:
         if n0 >= n1 and set(corr) != set(range(n1)):
             raise InputError(origin, "correspondence", f"must use every final map 0..{n1 - 1}",
                              corr)
-    return MorphConfig(file=path, settings=settings, initial=initial, final=final)
+    sources = tuple(p.resolve() for p in (path, initial_file, final_file) if p is not None)
+    return MorphConfig(file=path, settings=settings, initial=initial, final=final,
+                       sources=sources)

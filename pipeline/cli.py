@@ -269,14 +269,13 @@ def _stages(make_help: bool) -> int:
 
 def _plan(config, output: str, makefile: str | None, jobs: int | None) -> int:
     from .engine.keys import digest, key_documents, write_key_files
-    from .engine.makefile import drop_stamps_of_missing_outputs, make_include
+    from .engine.makefile import make_include
     from .formats.files import write_if_changed
     from .formats.workspace import Workspace
 
     ws = Workspace(output, config.name)
     docs = key_documents(config.value)
     write_key_files(ws, docs)
-    drop_stamps_of_missing_outputs(ws)
     if makefile:
         from .engine.frames import default_workers
         digests = {name: digest(doc) for name, doc in docs.items()}

@@ -14,7 +14,7 @@ from ..formats.workspace import Workspace
 from ..stages.graph import STAGES, stage
 from .keys import make_prerequisites, stage_outputs
 
-__all__ = ["make_include", "drop_stamps_of_missing_outputs"]
+__all__ = ["make_include"]
 
 
 def _frame_targets(ws: Workspace, name: str, frames: int) -> list[str]:
@@ -76,12 +76,3 @@ def make_include(ws: Workspace, *, frames: int, digests: dict[str, str], jobs: i
                       f"\t@$(PIPE) render-frame $(D) {' '.join(map(str, members))} "
                       f"{render_args}", ""]
     return "\n".join(lines + [""] + rules)
-
-
-def drop_stamps_of_missing_outputs(ws: Workspace) -> None:
-    """Remove the stamp of a stage whose outputs are gone, so that Make runs it again."""
-    for s in STAGES:
-        stamp = ws.stamp(s.name)
-        if not s.per_frame and stamp.exists() and \
-                not all(path.is_file() for path in stage_outputs(ws, s)):
-            stamp.unlink(missing_ok=True)

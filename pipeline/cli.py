@@ -15,7 +15,7 @@ import json
 import sys
 from pathlib import Path
 
-from .stages.graph import STAGES
+from .stages.graph import FRAME_STAGE, STAGES
 
 __all__ = ["main"]
 
@@ -286,7 +286,7 @@ def _plan(config, output: str, makefile: str | None, jobs: int | None) -> int:
         render_args = (f"--style {config.style} --width {r.width} --height {r.height} "
                        f"--quality {r.quality} --antialias {r.antialias} "
                        f"--threads {r.threads} --retries {r.retries} --timeout {r.timeout} "
-                       f"--workers {per_group} --stage-digest {digests['render']}")
+                       f"--workers {per_group} --stage-digest {digests[FRAME_STAGE]}")
         write_if_changed(makefile, make_include(ws, frames=config.frames, digests=digests,
                                                 jobs=jobs, render_args=render_args,
                                                 executor=r.executor, sources=config.sources))

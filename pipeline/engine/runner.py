@@ -21,7 +21,7 @@ from ..formats.files import read_text_or_none, write_atomic
 from ..formats.workspace import Workspace
 from ..maths.morph import MorphFamily, build_morph
 from ..maths.parallel import usable_cores
-from ..stages.graph import Stage, stage
+from ..stages.graph import FRAME_STAGE, Stage, stage
 from ..tools.povray import FrameJob, frame_job
 from .frames import default_workers, render_local
 from .keys import digest, is_fresh, key_documents, locked, write_key_files
@@ -123,7 +123,7 @@ class Pipeline:
         chosen = range(self.frames) if frames is None else frames
         settings = self.render_settings()
         return [frame_job(self.ws, k, style=self.config.style, settings=settings,
-                          stage_digest=self.digests["render"], scenes_dir=SCENES_DIR)
+                          stage_digest=self.digests[FRAME_STAGE], scenes_dir=SCENES_DIR)
                 for k in chosen]
 
     def render_frames(self, frames: list[int] | None = None, *, workers: int | None = None,

@@ -85,18 +85,11 @@ def kind_of(value: object) -> str:
     """What a value is, in words, for messages that must not quote it ('a string')."""
     if value is None:
         return "nothing"
-    if isinstance(value, bool):
-        return "true or false"
-    if isinstance(value, int):
-        return "an integer"
-    if isinstance(value, float):
-        return "a number"
-    if isinstance(value, str):
-        return "a string"
-    if isinstance(value, list):
-        return "a list"
-    if isinstance(value, dict):
-        return "a mapping"
+    # bool before int: True is an int too.
+    for kind, words in ((bool, "true or false"), (int, "an integer"), (float, "a number"),
+                        (str, "a string"), (list, "a list"), (dict, "a mapping")):
+        if isinstance(value, kind):
+            return words
     return f"a {type(value).__name__}"
 
 

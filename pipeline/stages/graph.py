@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["Stage", "STAGES", "stage", "upstream", "downstream"]
+__all__ = ["Stage", "STAGES", "stage", "upstream", "downstream", "FRAME_STAGE"]
 
 
 @dataclass(frozen=True)
@@ -80,6 +80,8 @@ STAGES: tuple[Stage, ...] = (
 )
 
 _BY_NAME = {s.name: s for s in STAGES}
+# The one per-frame stage: what renders each frame.
+FRAME_STAGE = next(s.name for s in STAGES if s.per_frame)
 
 
 def stage(name: str) -> Stage:

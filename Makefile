@@ -104,10 +104,11 @@ test: $(SETUP) tools
 test-fast: $(SETUP)
 	$(PY) -m pytest -q -m "not slow"
 
-## golden: re-render the golden-frame references (the only thing that rewrites them)
+## golden: re-render the golden-frame references (the only thing that rewrites them;
+##   CASES="loop-shapes or loop-clouds" limits it to some cases, as pytest -k does)
 .PHONY: golden
 golden: $(SETUP) tools
-	PIPELINE_REGENERATE_GOLDEN=1 $(PY) -m pytest -q -m golden
+	PIPELINE_REGENERATE_GOLDEN=1 $(PY) -m pytest -q -m golden $(if $(CASES),-k "$(CASES)")
 
 ## bench: time the stages (locus cells/s, movie per stage, render scaling)
 .PHONY: bench

@@ -1,8 +1,12 @@
-# The default movie: a heaped cumulus settles into a wide, low stratus layer.
+# The default movie: a seamless loop through three clouds.  A heaped cumulus settles into a
+# wide, low stratus layer, breaks into round puffs, and billows back into the heap.
 name: cloud
-description: "A cumulus cloud becomes a stratus layer, rendered as scattering media"
-initial: ifs/cloud-cumulus.yaml
-final: ifs/cloud-stratus.yaml
+description: "A loop: cumulus, stratus, puffs, and back to the cumulus, rendered as scattering media"
+keyframes:
+  - ifs/cloud-cumulus.yaml
+  - ifs/cloud-stratus.yaml
+  - ifs/cloud-puffs.yaml
+loop: true
 frames: 96
 fps: 24
 seed: 11

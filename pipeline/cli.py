@@ -60,6 +60,8 @@ def _parser() -> argparse.ArgumentParser:
     sub.add_argument("--seed", type=int, default=0, help="chaos-game seed for bbox and preview")
     sub = command("morph", "print the IFS T(U, V) of a config as an IFS YAML document")
     sub.add_argument("--at", nargs=2, type=float, required=True, metavar=("U", "V"))
+    sub.add_argument("--segment", type=int, default=0, metavar="K",
+                     help="which segment's family (keyframe K to K + 1; default 0)")
     sub = command("plan", "write the stage keys and the Make include for a config")
     sub.add_argument("--makefile", metavar="FILE", help="where to write the Make include")
     sub.add_argument("--jobs", type=int, help="parallel jobs Make will run (frame groups)")
@@ -118,15 +120,18 @@ def _run(args: argparse.Namespace) -> int:
     if args.command == "check":
         return _check(config)
     if args.command == "morph":
+        from .engine.runner import Pipeline
         from .formats.ifs_file import ifs_to_yaml
-        from .maths.morph import build_morph
         u, v = args.at
         for name, value in (("U", u), ("V", v)):
             if not 0.0 <= value <= 1.0:
                 raise InputError("--at", name, "must be between 0 and 1", value)
-        family = build_morph(config.initial, config.final,
-                             correspondence=config.correspondence_list(),
-                             extra_turns=config.extra_turns, name=config.name)
+        if not 0 <= args.segment < config.segments:
+            raise InputError("--segment", None, f"must be a segment of {config.name}: 0 to "
+                             f"{config.segments - 1}", args.segment)
+        pipeline = Pipeline(config, args.output, quiet=True)
+        pipeline.update("correspondence")       # which map becomes which, as the film has it
+        family = pipeline.sequence.families[args.segment]
         sys.stdout.write(ifs_to_yaml(family.at(u, v, name=f"{config.name}-at")))
         return 0
     if args.command == "plan":
@@ -198,16 +203,19 @@ def _slurm(pipeline, args) -> int:
 def _check(config) -> int:
     print(f"{config.file}: ok")
     print(f"  name      {config.name}")
-    for end in ("initial", "final"):
-        ifs = getattr(config, end)
-        print(f"  {end:<9} {ifs.name} ({ifs.dimension}-D, {ifs.n_maps} maps)")
+    for k, (ifs, hold) in enumerate(zip(config.keyframes, config.holds)):
+        held = f", shown {hold} frames" if hold > 1 else ""
+        print(f"  keyframe {k} {ifs.name} ({ifs.dimension}-D, {ifs.n_maps} maps{held})")
+    if config.loop:
+        print("  loop      back to keyframe 0")
     print(f"  frames    {config.frames} at {config.fps} fps, seed {config.seed}, "
           f"style {config.style}")
     r = config.render
     print(f"  render    {r.width} x {r.height}, quality {r.quality}, antialias {r.antialias}")
     print(f"  locus     {config.locus.resolution}^2 cells, tolerance {config.locus.tolerance}, "
           f"{config.locus.refine}")
-    print(f"  path      {config.path.mode}, ease {config.path.ease}")
+    p = config.path
+    print(f"  path      {p.mode}, route {p.route}, pacing {p.pacing}, ease {p.ease}")
     return 0
 
 
@@ -254,7 +262,8 @@ def _stages(make_help: bool) -> int:
     """The stage table, for people (and for `make help`)."""
     for s in STAGES:
         if make_help:
-            print(f"  {s.make_goal:<12}{s.doc}")
+            width = max(len(t.make_goal) for t in STAGES) + 2
+            print(f"  {s.make_goal:<{width}}{s.doc}")
             continue
         after = ", ".join(s.after) or "-"
         print(f"{s.name}: {s.doc}")
@@ -273,7 +282,7 @@ def _plan(config, output: str, makefile: str | None, jobs: int | None) -> int:
     from .formats.files import write_if_changed
     from .formats.workspace import Workspace
 
-    ws = Workspace(output, config.name)
+    ws = Workspace(output, config.name, segments=config.segments)
     docs = key_documents(config.value)
     write_key_files(ws, docs)
     if makefile:

@@ -26,6 +26,7 @@ import yaml
 from pipeline.engine.runner import Pipeline
 from pipeline.formats.config import load_config
 from pipeline.maths.connectivity import connected_batch
+from pipeline.maths.sequence import build_sequence
 
 REPO = Path(__file__).resolve().parent.parent
 CONFIG = REPO / "configs" / "dragon-sierpinski.yaml"
@@ -95,7 +96,7 @@ def bench_adaptive_locus() -> None:
           f"[{ok(agreement >= GOAL_AGREEMENT)} vs {GOAL_AGREEMENT:.1%}]")
     if len(differ):
         config = load_config(CONFIG)
-        family = Pipeline(config, "unused-output", quiet=True).family
+        family = build_sequence(list(config.keyframes), [None], loop=False).families[0]
         tolerance = config.locus.tolerance
         outside = 0
         for vi, ui in differ:

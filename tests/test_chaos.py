@@ -129,9 +129,10 @@ def _build(spec: dict) -> tuple[IFS, int, int]:
         case, k = args
         config = load_config(REPO / "tests" / "configs" / f"{case}.yaml")
         with tempfile.TemporaryDirectory() as scratch:
-            family = Pipeline(config, scratch, quiet=True).family
+            sequence = Pipeline(config, scratch, quiet=True).sequence
         path = read_path(REPO / "tests" / "golden" / case / "path.csv")
-        return (frame_ifs(family, path.u[k], path.v[k], name=f"{case}-{k}"), config.points.count,
+        return (frame_ifs(sequence, 0, path.u[k], path.v[k], name=f"{case}-{k}"),
+                config.points.count,
                 config.seed)
     raise ValueError(kind)
 

@@ -32,7 +32,7 @@ BAD_CONFIGS = [
     ({"initial": "ifs/nowhere.yaml"}, r"initial: IFS file not found"),
     ({"final": TETRA}, r"final: IFS dimensions differ"),
     ({"correspondence": [0, 0, 1]}, r"correspondence: must not repeat"),
-    ({"correspondence": [0, 1]}, r"correspondence: must have one entry per initial map"),
+    ({"correspondence": [0, 1]}, r"correspondence: must have one entry per map of keyframe 0"),
     ({"correspondence": [0, 1, 5]}, r"correspondence: indices must be < 3"),
     ({"sed": 3}, r"sed: unknown key \(did you mean 'seed'\?\)"),
     ({"render": [1, 2]}, r"render: must be a mapping"),

@@ -51,7 +51,11 @@ WARN = 0.008
 PATH_TOL = 1e-9
 LOCUS_CELL_FRACTION = 0.01
 
-CASES = ["points-dragon", "tree-grow", "cloud-small", "mirror-sierpinski"]
+CASES = ["points-dragon", "tree-grow", "cloud-small", "mirror-sierpinski", "loop-shapes",
+         "loop-clouds"]
+# The loops' golden frames: every keyframe (the first frame of each segment in path.csv,
+# checked below) and frames between them.
+LOOP_FRAMES = {"loop-shapes": [0, 1, 2, 4, 7, 9], "loop-clouds": [0, 2, 5, 7, 10, 11]}
 GOLDEN = REPO / "tests" / "golden"
 FAILURES = REPO / "output" / "test-failures"
 REGENERATE = os.environ.get("PIPELINE_REGENERATE_GOLDEN") == "1"
@@ -95,8 +99,8 @@ def keep_failure(case: str, name: str, actual: Path, reference: Path) -> list[Pa
     return kept
 
 
-def golden_frames(frames: int) -> list[int]:
-    return [0, frames // 2, frames - 1]
+def golden_frames(frames: int, case: str | None = None) -> list[int]:
+    return LOOP_FRAMES.get(case) or [0, frames // 2, frames - 1]
 
 
 def case_config(case: str):
@@ -113,7 +117,8 @@ def rendered(tmp_path_factory):
         if case not in done:
             config = case_config(case)
             pipeline = Pipeline(config, root, quiet=True)
-            pipeline.update("render", golden_frames(config.frames), workers=2, progress=False)
+            pipeline.update("render", golden_frames(config.frames, case), workers=2,
+                            progress=False)
             done[case] = root / config.name
         return done[case]
     return render
@@ -124,7 +129,7 @@ def test_frames_match_golden(case, rendered):
     out = rendered(case)
     config = case_config(case)
     problems = []
-    for k in golden_frames(config.frames):
+    for k in golden_frames(config.frames, case):
         name = frame_name(k)
         actual, reference = out / "frames" / f"{name}.png", GOLDEN / case / f"{name}.png"
         if REGENERATE:
@@ -139,9 +144,20 @@ def test_frames_match_golden(case, rendered):
     assert not problems, "\n".join(problems)
 
 
+@pytest.mark.parametrize("case", sorted(LOOP_FRAMES))
+def test_the_loops_golden_frames_include_every_keyframe(case, rendered):
+    with open(rendered(case) / "path.csv", newline="") as handle:
+        segment = [int(r["segment"]) for r in csv.DictReader(handle)]
+    keyframes = [0] + [k for k in range(1, len(segment)) if segment[k] != segment[k - 1]]
+    assert len(keyframes) == 3
+    assert set(keyframes) <= set(LOOP_FRAMES[case])
+    assert set(LOOP_FRAMES[case]) - set(keyframes), "and frames between them"
+
+
 def read_path_csv(path: Path) -> np.ndarray:
     with open(path, newline="") as handle:
-        return np.array([[float(r["u"]), float(r["v"]), r["connected"] == "true"]
+        return np.array([[float(r["u"]), float(r["v"]), r["connected"] == "true",
+                          int(r.get("segment") or 0)]
                          for r in csv.DictReader(handle)])
 
 
@@ -149,20 +165,24 @@ def read_path_csv(path: Path) -> np.ndarray:
 def test_locus_and_path_match_golden(case, rendered):
     out = rendered(case)
     folder = GOLDEN / case
+    loci = sorted(p.name for p in out.glob("locus*.npz"))
     if REGENERATE:
         folder.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(out / "locus.npz", folder / "locus.npz")
+        for name in loci:
+            shutil.copyfile(out / name, folder / name)
         shutil.copyfile(out / "path.csv", folder / "path.csv")
         return
-    with np.load(out / "locus.npz") as a, np.load(folder / "locus.npz") as b:
-        np.testing.assert_array_equal(a["u"], b["u"])
-        np.testing.assert_array_equal(a["v"], b["v"])
-        differing = float((a["connected"] != b["connected"]).mean())
-        assert differing <= LOCUS_CELL_FRACTION, f"{differing:.1%} of locus cells differ"
+    assert loci == sorted(p.name for p in folder.glob("locus*.npz"))
+    for name in loci:
+        with np.load(out / name) as a, np.load(folder / name) as b:
+            np.testing.assert_array_equal(a["u"], b["u"])
+            np.testing.assert_array_equal(a["v"], b["v"])
+            differing = float((a["connected"] != b["connected"]).mean())
+            assert differing <= LOCUS_CELL_FRACTION, f"{name}: {differing:.1%} of cells differ"
     actual, reference = read_path_csv(out / "path.csv"), read_path_csv(folder / "path.csv")
     assert actual.shape == reference.shape
     np.testing.assert_allclose(actual[:, :2], reference[:, :2], atol=PATH_TOL)
-    np.testing.assert_array_equal(actual[:, 2], reference[:, 2])
+    np.testing.assert_array_equal(actual[:, 2:], reference[:, 2:])
 
 
 # --- determinism --------------------------------------------------------------------------
@@ -210,9 +230,11 @@ def middle_reference(case: str) -> Path:
 def test_elementwise_interpolation_fails_the_golden(tmp_path):
     case = "points-dragon"
     pipeline = Pipeline(case_config(case), tmp_path, quiet=True)
-    family = pipeline.family
-    pipeline._family = ElementwiseFamily(**{f: getattr(family, f)
-                                            for f in family.__dataclass_fields__})
+    sequence = pipeline.sequence
+    family = sequence.families[0]
+    elementwise = ElementwiseFamily(**{f: getattr(family, f)
+                                       for f in family.__dataclass_fields__})
+    pipeline._sequence = dataclasses.replace(sequence, families=(elementwise,))
     verdict = compare_images(render_middle(pipeline), middle_reference(case))
     assert verdict.failed, verdict
 
@@ -226,7 +248,7 @@ def test_a_moved_path_point_fails_the_golden(tmp_path):
     k = golden_frames(pipeline.frames)[1]
     rows = pipeline.ws.path_csv.read_text().splitlines()
     u, v = float(planned.u[k]) + 0.03, float(planned.v[k]) - 0.03
-    rows[k + 1] = f"{k},{u!r},{v!r},true"
+    rows[k + 1] = f"{k},0,{u!r},{v!r},true,inf"
     pipeline.ws.path_csv.write_text("\n".join(rows) + "\n")
     compute_points(pipeline)                            # downstream of the edited path
     compute_scenes(pipeline)

@@ -14,6 +14,7 @@ from pipeline.formats.locus_npz import read_locus
 from pipeline.maths import locus as locus_module
 from pipeline.maths.connectivity import connected_batch
 from pipeline.maths.locus import connectedness_locus
+from pipeline.maths.sequence import build_sequence
 
 from .conftest import REPO, run_pipeline
 
@@ -24,8 +25,12 @@ DECIDED_AT_128 = 0.5       # share of the cells decided at 128 x 128 (measured: 
 
 
 def family_of(path):
+    """A config and its first segment's family, maps paired by geometry (enough to compare
+    two ways of computing one locus)."""
     config = load_config(path)
-    return config, Pipeline(config, "unused-output", quiet=True).family
+    sequence = build_sequence(list(config.keyframes), [None] * (len(config.keyframes) - 1),
+                              loop=config.loop, extra_turns=config.extra_turns)
+    return config, sequence.families[0]
 
 
 def assert_closed(result):
@@ -145,7 +150,7 @@ def test_refine_is_part_of_the_locus_key_and_the_stage_honours_it(write, tmp_pat
     config = load_config(config_with(write, {"resolution": 16, "refine": "full"}))
     run = Pipeline(config, tmp_path / "out", quiet=True)
     run.update("locus")
-    stored = read_locus(run.ws.locus_npz)
-    expected = connectedness_locus(run.family, resolution=16, tolerance=config.locus.tolerance,
+    stored = read_locus(run.ws.locus_npz())
+    expected = connectedness_locus(run.sequence.families[0], resolution=16, tolerance=config.locus.tolerance,
                                    refine="full")
     np.testing.assert_array_equal(stored.connected, expected.connected)

@@ -67,12 +67,12 @@ def test_locus_matches_the_exact_test_and_is_cached(tmp_path):
     config = load_config(REPO / "tests" / "configs" / "points-dragon.yaml")
     pipeline = Pipeline(config, tmp_path, quiet=True)
     pipeline.update("locus")
-    locus = read_locus(pipeline.ws.locus_npz)
+    locus = read_locus(pipeline.ws.locus_npz())
     with np.load(tmp_path / config.name / "locus.npz") as data:
         assert data["connected"].shape == (16, 16) and data["connected"].dtype == bool
         np.testing.assert_array_equal(data["u"], np.linspace(0, 1, 16))
         np.testing.assert_array_equal(data["connected"], locus.connected)
-    family = pipeline.family
+    family = pipeline.sequence.families[0]
     for vi, ui in [(0, 0), (15, 15), (3, 11), (12, 4)]:
         ifs = family.at(locus.u[ui], locus.v[vi])
         assert locus.connected[vi, ui] == is_connected(ifs.linear, ifs.translation,
@@ -96,12 +96,13 @@ initial: {REPO}/configs/ifs/sierpinski.yaml
 final: {REPO}/configs/ifs/tree.yaml
 frames: 40
 locus: {{resolution: 32}}
+correspondence: geometric
 """
     config = write("st.yaml", text)
     result = run_pipeline("path", config, "--output", tmp_path)
     assert result.returncode == 0, result.stderr
     rows = read_path(tmp_path / "st")
-    assert list(rows[0]) == ["frame", "u", "v", "connected"]
+    assert list(rows[0]) == ["frame", "segment", "u", "v", "connected", "clearance"]
     assert (float(rows[0]["u"]), float(rows[0]["v"])) == (0.0, 0.0)
     assert (float(rows[-1]["u"]), float(rows[-1]["v"])) == (1.0, 1.0)
     assert all(r["connected"] == "true" for r in rows)
@@ -128,6 +129,6 @@ locus: {{resolution: 16}}
     result = run_pipeline("path", config, "--output", tmp_path)
     assert result.returncode == 0, result.stderr
     warnings = [line for line in result.stderr.splitlines() if line.startswith("warning")]
-    assert len(warnings) == 1 and "initial IFS is itself disconnected" in warnings[0]
+    assert len(warnings) == 1 and "keyframe 0 (cantor-dust) is itself disconnected" in warnings[0]
     rows = read_path(tmp_path / "cd")
     assert rows[0]["connected"] == "false" and rows[-1]["connected"] == "true"

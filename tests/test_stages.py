@@ -27,7 +27,7 @@ def test_every_stage_names_a_function_and_known_stages():
         assert callable(stage_function(s)), s.run
         assert set(s.after) <= set(names[:names.index(s.name)]), f"{s.name} runs before {s.after}"
         assert s.writes, f"{s.name} writes nothing"
-    assert [s.name for s in upstream("scenes")] == ["locus", "path", "points"]
+    assert [s.name for s in upstream("scenes")] == ["correspondence", "locus", "path", "points"]
     assert [s.name for s in downstream("points")] == ["scenes", "render", "movie"]
 
 
@@ -36,7 +36,8 @@ def test_every_config_key_a_stage_reads_exists():
     docs = key_documents(config.value)
     assert list(docs) == [s.name for s in STAGES]
     assert docs["render"]["config"]["render.width"] == config.render.width
-    assert docs["locus"]["config"]["initial"]["maps"]       # an IFS is keyed by its maps
+    # An IFS is keyed by its maps.
+    assert docs["correspondence"]["config"]["keyframes"][0]["maps"]
 
 
 def test_the_command_line_has_one_command_per_stage():
@@ -64,8 +65,8 @@ def test_the_make_include_has_a_goal_and_a_rule_per_stage(tmp_path):
         if not s.per_frame:
             # The stamp and the stage's own outputs are the targets of one rule.
             targets = " ".join([f"{root}/.stamps/{s.name}.key"]
-                               + [str(root / w.format(name=root.name)) for w in s.writes
-                                  if "{frame}" not in w])
+                               + [str(root / w.format(name=root.name, locus="locus"))
+                                  for w in s.writes if "{frame}" not in w])
             assert f"\n{targets} &: " in text, s.name
     assert text.count("render-frame $(D)") == 2            # a group of frames per job
 
@@ -88,7 +89,8 @@ def _keys(copy, out):
 
 
 @pytest.mark.parametrize("module, stale", [
-    ("maths/path.py", {"path", "points", "scenes"}),
+    ("maths/pacing.py", {"path", "points", "scenes"}),
+    ("maths/path.py", {"correspondence", "locus", "path", "points", "scenes"}),
     ("scene/spheres.py", {"scenes"}),
     ("tools/povray.py", {"render"}),
 ])

@@ -74,7 +74,9 @@ def stage_outputs(ws: Workspace, s: Stage, frames: int | None = None) -> list[Pa
     name = ws.root.name
     paths = []
     for pattern in s.writes:
-        if "{frame}" not in pattern:
+        if "{locus}" in pattern:
+            paths += [ws.root / pattern.format(locus=stem) for stem in ws.locus_stems()]
+        elif "{frame}" not in pattern:
             paths.append(ws.root / pattern.format(name=name))
         elif frames is not None:
             paths += [ws.root / pattern.format(name=name, frame=frame_name(k))

@@ -3,7 +3,8 @@
 ``Pipeline(config, output).update("movie")`` brings every stage before the movie up to date
 first, then the movie; each stage runs only when its key changed or its outputs are missing,
 under its lock, and writes its stamp last.  The stage functions receive the pipeline itself:
-its ``config``, its workspace ``ws``, the morph ``family`` and ``say``.
+its ``config``, its workspace ``ws``, the film's ``sequence`` (keyframes, map chain, one
+morph family per segment) and ``say``.
 """
 
 from __future__ import annotations
@@ -19,7 +20,8 @@ from ..formats.config import MorphConfig
 from ..formats.errors import StageFailed
 from ..formats.files import read_text_or_none, write_atomic
 from ..formats.workspace import Workspace
-from ..maths.morph import MorphFamily, build_morph
+from ..formats.correspondence_json import read_pairings
+from ..maths.sequence import Sequence, build_sequence
 from ..maths.parallel import usable_cores
 from ..stages.graph import FRAME_STAGE, Stage, stage
 from ..tools.povray import FrameJob, frame_job
@@ -40,11 +42,11 @@ class Pipeline:
 
     def __init__(self, config: MorphConfig, output: str | Path = "output", *, quiet=False):
         self.config = config
-        self.ws = Workspace(output, config.name)
+        self.ws = Workspace(output, config.name, segments=config.segments)
         self.keys = key_documents(config.value)
         self.digests = {name: digest(doc) for name, doc in self.keys.items()}
         self.quiet = quiet
-        self._family: MorphFamily | None = None
+        self._sequence: Sequence | None = None
         self._keys_written = False
 
     # --- what the stage functions use ------------------------------------------------------
@@ -56,12 +58,17 @@ class Pipeline:
         print(f"warning: {message}", file=sys.stderr, flush=True)
 
     @property
-    def family(self) -> MorphFamily:
-        if self._family is None:
+    def sequence(self) -> Sequence:
+        """The film's keyframes, map chain and families, as the correspondence stage chose
+        (brought up to date first)."""
+        if self._sequence is None:
+            self.update("correspondence")
             c = self.config
-            self._family = build_morph(c.initial, c.final, correspondence=c.correspondence_list(),
-                                       extra_turns=c.extra_turns, name=c.name)
-        return self._family
+            self._sequence = build_sequence(list(c.keyframes),
+                                            read_pairings(self.ws.correspondence_json),
+                                            loop=c.loop, extra_turns=c.extra_turns,
+                                            name=c.name)
+        return self._sequence
 
     @property
     def frames(self) -> int:

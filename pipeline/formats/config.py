@@ -3,9 +3,15 @@
 A config ``configs/NAME.yaml``::
 
     name: cloud                      # a plain identifier; outputs go to OUTPUT/NAME/
-    initial: ifs/cloud-cumulus.yaml  # an IFS file (relative to the config's folder, then to
-    final: ifs/cloud-stratus.yaml    #   configs/), or an inline IFS mapping
-    correspondence: auto             # or [j_0, j_1, ...]: initial map k becomes final map j_k
+    keyframes:                       # two or more IFS: a file (relative to the config's
+      - ifs/cloud-cumulus.yaml       #   folder, then to configs/), an inline IFS mapping,
+      - {ifs: ifs/cloud-stratus.yaml, hold: 12}   # or either with its own hold
+      - ifs/cloud-puffs.yaml
+    loop: false                      # true: and back to the first, to play on repeat
+    hold: 1                          # frames each keyframe is shown (frames counts them)
+    correspondence: auto             # auto | geometric | [j_0, j_1, ...] (map k of a keyframe
+                                     #   becomes map j_k of the next), or a list of those,
+                                     #   one per segment
     extra_turns: 0                   # whole turns added to every rotation (2-D)
     frames: 96
     fps: 24
@@ -13,7 +19,7 @@ A config ``configs/NAME.yaml``::
     style: cloud                     # cloud | tree | points
     points: {count: 30000}
     locus: {resolution: 64, tolerance: 0.005}
-    path: {mode: connected, ease: true}
+    path: {mode: connected, ease: true, route: roomy, pacing: shape}
     render: {width: 480, height: 270, quality: 9, antialias: 0, threads: 1, workers: 0,
              retries: 3, executor: local, address: null}   # executor: local | dask
     cluster: {queue: null, cores: 2, memory: 4GB, walltime: "01:00:00", jobs: 4}  # SLURM
@@ -24,8 +30,8 @@ Each section is a frozen dataclass below; each field's default and rule sit toge
 their values with :func:`check_setting`).  Every rule is checked when the file is loaded; an
 error names the file, the key path and the rule (``configs/cloud.yaml: render.width: must be
 an even integer >= 16 and <= 16384, got 641``).  A loaded config is read as attributes:
-``config.render.width``, ``config.frames``; ``config.initial`` and ``config.final`` are the
-loaded IFS.
+``config.render.width``, ``config.frames``; ``config.keyframes`` are the loaded IFS.
+``initial: A`` with ``final: B`` is the same film as ``keyframes: [A, B]``.
 """
 
 from __future__ import annotations
@@ -39,6 +45,9 @@ from typing import Any, Callable
 
 from ..maths.connectivity import DEFAULT_TOLERANCE
 from ..maths.ifs import IFS
+from ..maths.pacing import PACINGS
+from ..maths.path import ROUTES
+from ..maths.sequence import segment_ends
 from .checkout import CONFIG_DIR
 from .errors import InputError, key_label, kind_of
 from .ifs_file import NAME_PATTERN, ifs_to_document, load_ifs, load_yaml, parse_ifs
@@ -112,13 +121,45 @@ def _ifs_reference(value: Any) -> str | None:
     return "must be a path to an IFS file or an inline IFS mapping"
 
 
+def _optional_ifs_reference(value: Any) -> str | None:
+    return None if value is None else _ifs_reference(value)
+
+
+def _keyframes(value: Any) -> str | None:
+    rule = ("must be a list of two or more IFS (a file, an inline IFS mapping, or "
+            "{ifs: ..., hold: N})")
+    if value is None:
+        return None
+    if not isinstance(value, list) or len(value) < 2:
+        return rule
+    for entry in value:
+        if isinstance(entry, dict) and "ifs" in entry:
+            if set(entry) - {"ifs", "hold"} or _ifs_reference(entry["ifs"]):
+                return rule
+            if "hold" in entry and _integer(1, 100000)(entry["hold"]):
+                return rule
+        elif _ifs_reference(entry):
+            return rule
+    return None
+
+
+CORRESPONDENCE_MODES = ("auto", "geometric")
+
+
+def _map_list(value: Any) -> bool:
+    return (isinstance(value, list) and bool(value)
+            and all(isinstance(j, int) and not isinstance(j, bool) and j >= 0 for j in value))
+
+
 def _correspondence(value: Any) -> str | None:
-    if value == "auto":
+    rule = ("must be auto, geometric or a list of map indices [j_0, j_1, ...] (integers "
+            ">= 0), or a list of those with one per segment")
+    if value in CORRESPONDENCE_MODES or _map_list(value):
         return None
     if (isinstance(value, list) and value
-            and all(isinstance(j, int) and not isinstance(j, bool) and j >= 0 for j in value)):
+            and all(v in CORRESPONDENCE_MODES or _map_list(v) for v in value)):
         return None
-    return "must be 'auto' or a list of map indices [j_0, j_1, ...] (integers >= 0)"
+    return rule
 
 
 def _pattern(regex: str, rule: str, *, optional: bool = False) -> Rule:
@@ -166,7 +207,14 @@ class LocusSettings:
 @dataclass(frozen=True)
 class PathSettings:
     mode: str = setting("connected", _choice("connected", "diagonal"))
+    # Slow the first and last steps of a film that is not a loop (pipeline/maths/pacing.py).
     ease: bool = setting(True, _boolean)
+    # roomy: keep a margin from the disconnected region; shortest: hug it
+    # (pipeline/maths/path.py).
+    route: str = setting("roomy", _choice(*ROUTES))
+    # shape: equal steps of the shape's own change; uv: equal steps of (u, v) length, with the
+    # cosine ease of the whole film (the original planner).
+    pacing: str = setting("shape", _choice(*PACINGS))
 
 
 @dataclass(frozen=True)
@@ -224,8 +272,11 @@ class Settings:
 
     name: str = setting(_REQUIRED, _identifier)
     description: str | None = setting(None, _optional_string)
-    initial: str | dict = setting(_REQUIRED, _ifs_reference)
-    final: str | dict = setting(_REQUIRED, _ifs_reference)
+    initial: str | dict | None = setting(None, _optional_ifs_reference)
+    final: str | dict | None = setting(None, _optional_ifs_reference)
+    keyframes: list | None = setting(None, _keyframes)
+    loop: bool = setting(False, _boolean)
+    hold: int = setting(1, _integer(1, 100000))
     correspondence: str | list = setting("auto", _correspondence)
     extra_turns: int = setting(0, _integer(-8, 8))
     frames: int = setting(96, _integer(2, 100000))
@@ -293,7 +344,7 @@ def check_setting(key: str, value: Any, *, origin: str, shown_as: str) -> Any:
 
 @dataclass(frozen=True, eq=False)
 class MorphConfig:
-    """A validated config: its file, its settings, and the two IFS it morphs between.
+    """A validated config: its file, its settings, and the keyframes it films.
 
     Any other attribute reads the settings: ``config.frames``, ``config.render.width``,
     ``config.path.mode`` (the path section; the config's own file is ``config.file``).
@@ -301,8 +352,9 @@ class MorphConfig:
 
     file: Path
     settings: Settings
-    initial: IFS
-    final: IFS
+    keyframes: tuple[IFS, ...]
+    holds: tuple[int, ...]
+    """Frames each keyframe is shown."""
     sources: tuple[Path, ...] = ()
     """The files it was read from: the config and its IFS files."""
 
@@ -312,16 +364,48 @@ class MorphConfig:
             raise AttributeError(name)
         return getattr(self.settings, name)
 
-    def correspondence_list(self) -> list[int] | None:
+    @property
+    def initial(self) -> IFS:
+        return self.keyframes[0]
+
+    @property
+    def final(self) -> IFS:
+        return self.keyframes[-1]
+
+    @property
+    def dimension(self) -> int:
+        return self.keyframes[0].dimension
+
+    def segment_ends(self) -> list[tuple[int, int]]:
+        """(from, to) keyframe indices of every segment."""
+        return segment_ends(len(self.keyframes), self.settings.loop)
+
+    @property
+    def segments(self) -> int:
+        return len(self.segment_ends())
+
+    def correspondences(self) -> list[str | list[int]]:
+        """Each segment's correspondence: 'auto', 'geometric' or a list of map indices."""
         value = self.settings.correspondence
-        return None if value == "auto" else list(value)
+        if isinstance(value, list) and value and not _map_list(value):
+            return list(value)
+        return [value] * self.segments
+
+    def correspondence_list(self) -> list[int] | None:
+        """The first segment's correspondence when written as indices (else None)."""
+        value = self.correspondences()[0]
+        return list(value) if isinstance(value, list) else None
 
     def value(self, key: str) -> Any:
-        """The JSON-able value of a key path ('render.width', 'locus', 'initial').
+        """The JSON-able value of a key path ('render.width', 'locus', 'keyframes').
 
         An IFS is given as its document (its maps, not its file name), so that what a stage
         depends on is the maps themselves.
         """
+        if key == "keyframes":
+            return [ifs_to_document(ifs) for ifs in self.keyframes]
+        if key == "hold":
+            return list(self.holds)
         value: Any = self
         for name in key.split("."):
             value = getattr(value, name)
@@ -369,44 +453,91 @@ def _load_ifs_reference(value: str | dict, config_path: Path, key: str) -> tuple
                      f"{CONFIG_DIR})", value)
 
 
+def _keyframe_references(settings: Settings, origin: str) -> list[tuple[str, Any, int]]:
+    """(key path, IFS reference, hold) of every keyframe, from ``keyframes`` or from
+    ``initial`` and ``final``."""
+    given = [key for key in ("initial", "final") if getattr(settings, key) is not None]
+    if settings.keyframes is not None:
+        if given:
+            raise InputError(origin, given[0], "keyframes replaces initial and final: give "
+                             "one or the other")
+        found = []
+        for k, entry in enumerate(settings.keyframes):
+            if isinstance(entry, dict) and "ifs" in entry:
+                found.append((f"keyframes[{k}].ifs", entry["ifs"],
+                              entry.get("hold", settings.hold)))
+            else:
+                found.append((f"keyframes[{k}]", entry, settings.hold))
+        return found
+    for key in ("initial", "final"):
+        if getattr(settings, key) is None:
+            raise InputError(origin, key, "is required (or keyframes: [A, B, ...])")
+    return [(key, getattr(settings, key), settings.hold) for key in ("initial", "final")]
+
+
+def _check_correspondences(config: MorphConfig, origin: str) -> None:
+    written = config.settings.correspondence
+    per_segment = isinstance(written, list) and not _map_list(written)
+    if per_segment and len(written) != config.segments:
+        raise InputError(origin, "correspondence", f"must have one entry per segment "
+                         f"({config.segments})", written)
+    for k, ((a, b), corr) in enumerate(zip(config.segment_ends(), config.correspondences())):
+        if not isinstance(corr, list):
+            continue
+        key = f"correspondence[{k}]" if per_segment else "correspondence"
+        n0, n1 = config.keyframes[a].n_maps, config.keyframes[b].n_maps
+        if len(corr) != n0:
+            raise InputError(origin, key, f"must have one entry per map of keyframe {a} "
+                             f"({n0})", corr)
+        if max(corr) >= n1:
+            raise InputError(origin, key, f"indices must be < {n1}, the number of maps of "
+                             f"keyframe {b}", corr)
+        if n0 <= n1 and len(set(corr)) != n0:
+            raise InputError(origin, key, f"must not repeat an index when keyframe {a} has no "
+                             f"more maps than keyframe {b}", corr)
+        if n0 >= n1 and set(corr) != set(range(n1)):
+            raise InputError(origin, key, f"must use every map 0..{n1 - 1} of keyframe {b}",
+                             corr)
+
+
 def load_config(argument: str | Path) -> MorphConfig:
     """Load, validate and complete a morph config (see the module docstring)."""
     path = resolve_config_path(argument)
     doc = load_yaml(path)
     origin = str(path)
     if doc is None:
-        raise InputError(origin, None, "is empty: a config needs name, initial and final")
+        raise InputError(origin, None, "is empty: a config needs name and keyframes (or "
+                         "initial and final)")
     # A file that is not a config at all is described by its type only, never quoted.
     if not isinstance(doc, dict):
         raise InputError(origin, None, f"must be a mapping of keys, got {kind_of(doc)}")
     known = [f.name for f in dataclasses.fields(Settings)]
     if not any(key in known for key in doc):
-        raise InputError(origin, None, "must be a mapping of config keys (name, initial, "
-                         "final, ...), got a mapping with none of them")
+        raise InputError(origin, None, "must be a mapping of config keys (name, keyframes, "
+                         "...), got a mapping with none of them")
     settings = _validate(doc, Settings, origin)
-    initial, initial_file = _load_ifs_reference(settings.initial, path, "initial")
-    final, final_file = _load_ifs_reference(settings.final, path, "final")
-    if initial.dimension != final.dimension:
-        raise InputError(origin, "final", f"IFS dimensions differ: initial is "
-                         f"{initial.dimension}-D, final is {final.dimension}-D")
-    if settings.extra_turns and initial.dimension != 2:
+    keyframes, holds, files = [], [], []
+    for key, reference, hold in _keyframe_references(settings, origin):
+        ifs, file = _load_ifs_reference(reference, path, key)
+        if keyframes and ifs.dimension != keyframes[0].dimension:
+            raise InputError(origin, key, f"IFS dimensions differ: the first keyframe is "
+                             f"{keyframes[0].dimension}-D, this one {ifs.dimension}-D")
+        keyframes.append(ifs)
+        holds.append(hold)
+        files.append(file)
+    if settings.extra_turns and keyframes[0].dimension != 2:
         raise InputError(origin, "extra_turns", "whole turns are defined for 2-D IFS only",
                          settings.extra_turns)
-    corr = settings.correspondence
-    if corr != "auto":
-        n0, n1 = initial.n_maps, final.n_maps
-        if len(corr) != n0:
-            raise InputError(origin, "correspondence", f"must have one entry per initial map "
-                             f"({n0})", corr)
-        if max(corr) >= n1:
-            raise InputError(origin, "correspondence", f"indices must be < {n1}, the number "
-                             "of final maps", corr)
-        if n0 <= n1 and len(set(corr)) != n0:
-            raise InputError(origin, "correspondence", "must not repeat an index when the "
-                             "initial IFS has no more maps than the final", corr)
-        if n0 >= n1 and set(corr) != set(range(n1)):
-            raise InputError(origin, "correspondence", f"must use every final map 0..{n1 - 1}",
-                             corr)
-    sources = tuple(p.resolve() for p in (path, initial_file, final_file) if p is not None)
-    return MorphConfig(file=path, settings=settings, initial=initial, final=final,
-                       sources=sources)
+    sources = tuple(dict.fromkeys(p.resolve() for p in [path] + files if p is not None))
+    config = MorphConfig(file=path, settings=settings, keyframes=tuple(keyframes),
+                         holds=tuple(holds), sources=sources)
+    _check_correspondences(config, origin)
+    # Every segment needs a step at least, after the held frames.
+    moving = settings.frames - sum(h - 1 for h in holds)
+    wanted = config.segments + (0 if settings.loop else 1)
+    if moving < wanted:
+        raise InputError(origin, "frames", f"must leave at least {wanted} frames besides the "
+                         f"repeats of held keyframes for {config.segments} segment(s), got "
+                         f"{settings.frames} with {settings.frames - moving} repeats",
+                         settings.frames)
+    return config

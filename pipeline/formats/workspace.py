@@ -26,15 +26,15 @@ def frame_name(frame: int) -> str:
 class Workspace:
     """The files of one config under OUTPUT/NAME/."""
 
-    def __init__(self, output: str | Path, name: str):
+    def __init__(self, output: str | Path, name: str, *, segments: int = 1):
         # Absolute: POV-Ray runs inside the scenes folder, and Make and cluster jobs may start
         # elsewhere; a relative output path would point somewhere else for them.
         self.root = Path(output).resolve() / name
         self.keys = self.root / "keys"
         self.stamps = self.root / ".stamps"
         self.locks = self.root / ".locks"
-        self.locus_npz = self.root / "locus.npz"
-        self.locus_png = self.root / "locus.png"
+        self.segments = segments
+        self.correspondence_json = self.root / "correspondence.json"
         self.path_csv = self.root / "path.csv"
         self.ifs_dir = self.root / "ifs"
         self.points_dir = self.root / "points"
@@ -60,6 +60,19 @@ class Workspace:
             raise InputError(config_file, "name", f"'{self.root.name}' is already the name of "
                              f"{owner}, whose outputs are in {self.root}: give this config "
                              "another name or another OUTPUT (or remove that folder)")
+
+    def locus_stem(self, segment: int) -> str:
+        """``locus`` for a film of one segment, ``locus_KK`` (from 00) for each of several."""
+        return "locus" if self.segments == 1 else f"locus_{segment:02d}"
+
+    def locus_stems(self) -> list[str]:
+        return [self.locus_stem(k) for k in range(self.segments)]
+
+    def locus_npz(self, segment: int = 0) -> Path:
+        return self.root / f"{self.locus_stem(segment)}.npz"
+
+    def locus_png(self, segment: int = 0) -> Path:
+        return self.root / f"{self.locus_stem(segment)}.png"
 
     def stamp(self, stage: str) -> Path:
         """Written last by a finished stage: the digest of what it was computed from."""

@@ -1,4 +1,23 @@
-"""A path from (0, 0) to (1, 1) through the connected region of the locus."""
+"""A path from (0, 0) to (1, 1) through the connected region of the locus.
+
+Two routes (``path.route``):
+
+``shortest``
+    The cheapest 8-neighbour grid route, straightened by shortcuts that stay in connected
+    cells: the shortest connected way, which hugs the region's boundary wherever it bends.
+
+``roomy``
+    A route that keeps a margin.  A grid node's *clearance* is its (u, v) distance to the
+    nearest disconnected node (infinite when there is none); a route's *bottleneck* is the
+    least clearance of its nodes farther than ``END_RADIUS`` from both ends (the ends are the
+    keyframes themselves, which may sit on the boundary).  The widest route's bottleneck W is
+    the largest bottleneck of any connected route; the roomy route is the shortest one through
+    the nodes of clearance at least a threshold, the largest of
+    ``0.8 W + h/sqrt(2)``, ``0.65 W + h/sqrt(2)``, ``0.5 W + h/sqrt(2)`` (h the grid spacing:
+    every point of a cell whose four nodes pass keeps clearance >= 0.8 W, ...), then ``0.8 W``,
+    ``0.65 W``, ``0.5 W`` for regions only a few cells wide, whose length is at most
+    ``MAX_DETOUR`` times the shortest connected route's.
+"""
 
 from __future__ import annotations
 
@@ -8,7 +27,15 @@ from typing import Callable
 import numpy as np
 from .locus import Locus
 
-__all__ = ["PlannedPath", "plan_path", "ease_in_out"]
+__all__ = ["PlannedPath", "Route", "plan_path", "plan_route", "ease_in_out", "ROUTES",
+           "END_RADIUS", "MAX_DETOUR", "node_clearance", "point_clearance", "near_ends",
+           "widest_bottleneck", "route_width", "polyline_length", "along_polyline"]
+
+ROUTES = ("roomy", "shortest")
+# Frames within this (u, v) distance of a segment's end do not count towards its bottleneck.
+END_RADIUS = 0.1
+# The roomy route may be at most this many times as long as the shortest connected route.
+MAX_DETOUR = 1.5
 
 # A step through a disconnected grid node costs this many connected steps: the route takes the
 # fewest disconnected nodes it can, and among those the shortest.
@@ -28,6 +55,16 @@ class PlannedPath:
     """True when a route through connected cells joins the two ends."""
     message: str | None
     """A one-line warning when the path cannot stay connected."""
+    segment: np.ndarray | None = None
+    """Which segment's family each frame's (u, v) is in (all 0 for a film of one segment)."""
+    clearance: np.ndarray | None = None
+    """Each frame's (u, v) distance to the nearest disconnected cell of its locus."""
+
+    def __post_init__(self) -> None:
+        if self.segment is None:
+            object.__setattr__(self, "segment", np.zeros(len(self.u), dtype=int))
+        if self.clearance is None:
+            object.__setattr__(self, "clearance", np.full(len(self.u), np.inf))
 
 
 def ease_in_out(t: np.ndarray) -> np.ndarray:
@@ -211,3 +248,178 @@ def plan_path(locus: Locus, *, frames: int, mode: str = "connected", ease: bool 
         message = f"{int((~ok).sum())} of {frames} frames test disconnected at their exact (u, v)"
     return PlannedPath(u=uv[:, 0], v=uv[:, 1], connected=np.asarray(ok, dtype=bool),
                        route_connected=route_connected, message=message)
+
+
+# --- clearance and the roomy route ---------------------------------------------------------
+
+def node_clearance(connected: np.ndarray) -> np.ndarray:
+    """Each grid node's (u, v) distance to the nearest disconnected node: (R, R), 0 on the
+    disconnected nodes, infinite everywhere when every node is connected."""
+    if connected.all():
+        return np.full(connected.shape, np.inf)
+    from scipy.ndimage import distance_transform_edt  # imported where used: faster commands
+    rows, cols = connected.shape
+    return distance_transform_edt(connected, sampling=(1.0 / (rows - 1), 1.0 / (cols - 1)))
+
+
+def point_clearance(connected: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """The (u, v) distance of each point to the nearest disconnected grid node (inf if none)."""
+    u, v = np.atleast_1d(np.asarray(u, dtype=float)), np.atleast_1d(np.asarray(v, dtype=float))
+    rows, cols = connected.shape
+    bad_v, bad_u = np.nonzero(~connected)
+    if len(bad_u) == 0:
+        return np.full(len(u), np.inf)
+    from scipy.spatial import cKDTree
+    tree = cKDTree(np.stack([bad_u / (cols - 1), bad_v / (rows - 1)], axis=1))
+    distance, _ = tree.query(np.stack([u, v], axis=1))
+    return distance
+
+
+def near_ends(u: np.ndarray, v: np.ndarray, radius: float = END_RADIUS) -> np.ndarray:
+    """Whether each (u, v) lies within ``radius`` of (0, 0) or of (1, 1)."""
+    u, v = np.asarray(u, dtype=float), np.asarray(v, dtype=float)
+    return (np.hypot(u, v) <= radius) | (np.hypot(1.0 - u, 1.0 - v) <= radius)
+
+
+def _node_values(connected: np.ndarray, clearance: np.ndarray) -> np.ndarray:
+    """What a node gives a route's bottleneck: its clearance, infinity near the ends, and -1
+    where it is disconnected (no connected route passes it)."""
+    rows, cols = connected.shape
+    vv, uu = np.meshgrid(np.linspace(0, 1, rows), np.linspace(0, 1, cols), indexing="ij")
+    value = np.where(near_ends(uu, vv), np.inf, clearance)
+    return np.where(connected, value, -1.0)
+
+
+def _ends_joined(mask: np.ndarray) -> bool:
+    from scipy.ndimage import label
+    labels, _ = label(mask, structure=np.ones((3, 3), dtype=int))
+    return bool(labels[0, 0] and labels[0, 0] == labels[-1, -1])
+
+
+def widest_bottleneck(connected: np.ndarray, clearance: np.ndarray | None = None) -> float:
+    """W: the largest bottleneck of any 8-neighbour route of connected nodes from (0, 0) to
+    (1, 1); 0 when there is no such route, infinite when no node away from the ends is
+    disconnected.
+
+    The largest threshold whose nodes (of value at least it) still join the two ends, by
+    bisection over the nodes' values.
+    """
+    clearance = node_clearance(connected) if clearance is None else clearance
+    value = _node_values(connected, clearance)
+    if not _ends_joined(value >= 0):
+        return 0.0
+    levels = np.unique(value[value >= 0])
+    low, high = 0, len(levels) - 1          # levels[low] always joins the ends
+    while low < high:
+        mid = (low + high + 1) // 2
+        if _ends_joined(value >= levels[mid]):
+            low = mid
+        else:
+            high = mid - 1
+    return float(levels[low])
+
+
+def polyline_length(points: np.ndarray) -> float:
+    return float(np.hypot(*np.diff(points, axis=0).T).sum())
+
+
+def along_polyline(points: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """Points at arc lengths ``s`` along the polyline: (len(s), 2)."""
+    seg = np.hypot(*np.diff(points, axis=0).T)
+    arc = np.concatenate([[0.0], np.cumsum(seg)])
+    return np.stack([np.interp(s, arc, points[:, 0]), np.interp(s, arc, points[:, 1])], axis=1)
+
+
+@dataclass(frozen=True, eq=False)
+class Route:
+    """One segment's way through its locus, before frames are placed on it."""
+
+    polyline: np.ndarray
+    """(K, 2) (u, v) vertices from (0, 0) to (1, 1)."""
+    nodes: np.ndarray
+    """(J, 2) the grid nodes it was made from, where a frame that fails the exact test goes."""
+    route_connected: bool
+    ends_connected: bool
+    widest: float
+    """W of `widest_bottleneck` (0 without a connected route)."""
+    shortest_length: float
+    """Length of the shortest connected route (the string-pulled grid route)."""
+    threshold: float
+    """The least node clearance the route keeps away from its ends (0 for ``shortest``)."""
+
+
+def _roomy_thresholds(widest: float, spacing: float) -> list[float]:
+    cell = spacing / np.sqrt(2.0)
+    wanted = [0.8 * widest + cell, 0.65 * widest + cell, 0.5 * widest + cell,
+              0.8 * widest, 0.65 * widest, 0.5 * widest]
+    return [t for t in wanted if t <= widest]
+
+
+def plan_route(locus: Locus, *, route: str = "roomy", mode: str = "connected",
+               test: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
+               frames: int = 32) -> Route:
+    """The polyline of one segment (see the module docstring for ``route``).
+
+    The smoothest of its corner-cut versions whose ``frames`` evenly spaced points pass
+    ``test(u, v)`` (the exact test at their positions) is kept, as :func:`plan_path` does; a
+    roomy route's versions must also stay in the cells it chose.
+    """
+    connected = locus.connected
+    test = test or (lambda u, v: _inside(connected, np.stack([u, v], axis=1)))
+    ends_ok = bool(connected[0, 0] and connected[-1, -1])
+    if mode == "diagonal":
+        line = np.array([[0.0, 0.0], [1.0, 1.0]])
+        return Route(polyline=line, nodes=line, route_connected=False, ends_connected=ends_ok,
+                     widest=widest_bottleneck(connected), shortest_length=float(np.sqrt(2.0)),
+                     threshold=0.0)
+    grid, bad_nodes = _grid_route(connected)
+    rows, cols = connected.shape
+    scale = np.array([1.0 / (cols - 1), 1.0 / (rows - 1)])
+    nodes = grid[:, ::-1] * scale
+    route_connected = bad_nodes == 0
+    pulled = _pull_string(connected, nodes, connected.ravel()[grid[:, 0] * cols + grid[:, 1]])
+    shortest_length = polyline_length(pulled)
+    clearance = node_clearance(connected)
+    widest = widest_bottleneck(connected, clearance)
+    mask, threshold = connected, 0.0
+    if route == "roomy" and route_connected and 0.0 < widest < np.inf:
+        vv, uu = np.meshgrid(np.linspace(0, 1, rows), np.linspace(0, 1, cols), indexing="ij")
+        near = near_ends(uu, vv)
+        for level in _roomy_thresholds(widest, float(scale.max())):
+            allowed = connected & ((clearance >= level) | near)
+            roomy, bad = _grid_route(allowed)
+            if bad:
+                continue
+            roomy_nodes = roomy[:, ::-1] * scale
+            roomy_pulled = _pull_string(allowed, roomy_nodes, np.ones(len(roomy), dtype=bool))
+            if polyline_length(roomy_pulled) <= MAX_DETOUR * shortest_length:
+                mask, threshold, nodes, pulled = allowed, level, roomy_nodes, roomy_pulled
+                break
+    candidates = [_chaikin(pulled, rounds) for rounds in _SMOOTHING_ROUNDS] + [nodes]
+    allowed_bad = _bad_length(connected, pulled) + 1.0 / (max(connected.shape) - 1)
+    chosen = None
+    for polyline in candidates:
+        if not route_connected and _bad_length(connected, polyline) > allowed_bad:
+            continue
+        if threshold > 0 and polyline is not nodes and _bad_length(mask, polyline) > 0:
+            continue
+        uv = _resample(polyline, frames, False)
+        ok = np.asarray(test(uv[:, 0], uv[:, 1]), dtype=bool)
+        if chosen is None or (route_connected and ok.sum() > chosen[1]):
+            chosen = (polyline, int(ok.sum()))
+        if ok.all() or not route_connected:
+            break
+    return Route(polyline=chosen[0], nodes=nodes, route_connected=route_connected,
+                 ends_connected=ends_ok, widest=widest, shortest_length=shortest_length,
+                 threshold=threshold)
+
+
+def route_width(connected: np.ndarray) -> float:
+    """How good a locus is for a film: W of :func:`widest_bottleneck` when a connected route
+    joins the ends, else minus the share of the grid's side that the least disconnected route
+    spends on disconnected nodes (so fewer is better)."""
+    widest = widest_bottleneck(connected)
+    if widest > 0:
+        return widest
+    _, bad = _grid_route(connected)
+    return -bad / connected.shape[0]

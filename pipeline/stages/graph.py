@@ -38,7 +38,8 @@ class Stage:
     files: tuple[str, ...] = ()
     """Files of the checkout it reads (globs relative to the checkout: POV-Ray's styles)."""
     writes: tuple[str, ...] = ()
-    """Its outputs under OUTPUT/NAME/ ('{frame}' is frame_NNNN, '{name}' the config's name)."""
+    """Its outputs under OUTPUT/NAME/ ('{frame}' is frame_NNNN, '{name}' the config's name,
+    '{locus}' each segment's locus stem: locus, or locus_00, locus_01, ...)."""
     per_frame: bool = False
     """One job per frame, each keyed by the content of that frame's input files rather than by
     the upstream digests: a frame whose scene did not change is not rendered again."""
@@ -51,14 +52,19 @@ class Stage:
 
 
 STAGES: tuple[Stage, ...] = (
-    Stage("locus", "compute the connectedness locus (locus.npz)",
-          run="pipeline.stages.locus:compute_locus",
-          config=("initial", "final", "correspondence", "extra_turns", "locus"),
-          writes=("locus.npz",)),
+    Stage("correspondence", "choose which map becomes which, segment by segment "
+          "(correspondence.json)",
+          run="pipeline.stages.correspondence:compute_correspondence",
+          config=("keyframes", "loop", "correspondence", "extra_turns", "locus.tolerance"),
+          writes=("correspondence.json",)),
+    Stage("locus", "compute each segment's connectedness locus (locus.npz, or locus_KK.npz)",
+          run="pipeline.stages.locus:compute_locus", after=("correspondence",),
+          config=("locus",),
+          writes=("{locus}.npz",)),
     Stage("path", "plan the connected path (path.csv, locus.png, ifs/frame_NNNN.yaml)",
           run="pipeline.stages.path:compute_path", after=("locus",),
-          config=("path", "frames"),
-          writes=("path.csv", "locus.png", "ifs/{frame}.yaml")),
+          config=("path", "frames", "hold"),
+          writes=("path.csv", "{locus}.png", "ifs/{frame}.yaml")),
     Stage("points", "write per-frame point data (points/frame_NNNN.ply)",
           run="pipeline.stages.points:compute_points", after=("path",),
           config=("points", "seed"),

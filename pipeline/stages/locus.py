@@ -1,4 +1,5 @@
-"""The locus stage: connectedness of T(u, v) over the (u, v) grid, to locus.npz."""
+"""The locus stage: connectedness of each segment's T(u, v) over the (u, v) grid, to
+locus.npz (locus_KK.npz for each segment of a film of several)."""
 
 from __future__ import annotations
 
@@ -16,12 +17,16 @@ __all__ = ["compute_locus"]
 
 def compute_locus(run: "Pipeline") -> None:
     settings = run.config.locus
-    started = time.time()
-    locus = connectedness_locus(run.family, resolution=settings.resolution,
-                                tolerance=settings.tolerance, refine=settings.refine)
-    seconds = time.time() - started
-    write_locus(run.ws.locus_npz, locus)
-    decided = int(locus.decided.sum()) if locus.decided is not None else locus.connected.size
-    run.say(f"locus {locus.connected.shape[1]} x {locus.connected.shape[0]} "
-            f"({settings.refine}): {locus.connected.mean():.0%} connected, {seconds:.1f} s, "
-            f"{decided} cells decided ({decided / max(seconds, 1e-9):.0f} cells/s)")
+    for k, family in enumerate(run.sequence.families):
+        started = time.time()
+        locus = connectedness_locus(family, resolution=settings.resolution,
+                                    tolerance=settings.tolerance, refine=settings.refine)
+        seconds = time.time() - started
+        write_locus(run.ws.locus_npz(k), locus)
+        decided = (int(locus.decided.sum()) if locus.decided is not None
+                   else locus.connected.size)
+        which = f" {k}" if run.ws.segments > 1 else ""
+        run.say(f"locus{which} {locus.connected.shape[1]} x {locus.connected.shape[0]} "
+                f"({settings.refine}): {locus.connected.mean():.0%} connected, "
+                f"{seconds:.1f} s, {decided} cells decided "
+                f"({decided / max(seconds, 1e-9):.0f} cells/s)")

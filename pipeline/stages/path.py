@@ -1,64 +1,78 @@
-"""The path stage: frames (u_k, v_k) through the connected region, to path.csv, each frame's
-IFS to ifs/frame_NNNN.yaml, and the locus with the path over it to locus.png."""
+"""The path stage: every frame's segment and (u, v) through the connected regions, to
+path.csv, each frame's IFS to ifs/frame_NNNN.yaml, and each segment's locus with its stretch of
+the path over it to locus.png (locus_KK.png)."""
 
 from __future__ import annotations
 
-import dataclasses
+import math
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..formats.locus_npz import read_locus
-from ..formats.path_csv import write_path
-from ..formats.figures import locus_figure
 from ..formats.files import write_if_changed
+from ..formats.figures import locus_figure
 from ..formats.ifs_file import ifs_to_yaml
 from ..formats.images import write_image
+from ..formats.locus_npz import read_locus
+from ..formats.path_csv import write_path
 from ..formats.workspace import frame_name
-from ..maths.connectivity import connected_batch
+from ..maths.film import plan_film
 from ..maths.ifs import IFS
-from ..maths.morph import MorphFamily
-from ..maths.path import plan_path
+from ..maths.sequence import Sequence
 
 if TYPE_CHECKING:
     from ..engine.runner import Pipeline
 
-__all__ = ["compute_path", "frame_ifs"]
+__all__ = ["compute_path", "frame_ifs", "frame_ifs_name"]
 
 
-def frame_ifs(family: MorphFamily, u: float, v: float, *, name: str) -> IFS:
-    """A frame's IFS, T(u, v), with the chaos-game weights that every frame is drawn with.
+def frame_ifs(sequence: Sequence, segment: int, u: float, v: float, *, name: str) -> IFS:
+    """A frame's IFS, T_segment(u, v), with the chaos-game weights every frame is drawn with.
 
-    One set of weights serves the whole movie: every frame replays the same random draws, and
+    One set of weights serves the whole film: every frame replays the same random draws, and
     weights that changed from frame to frame would send a few points to another map each
     frame, where they would sparkle.  Weights shape only the density, not the shape.
     """
-    return dataclasses.replace(family.at(u, v, name=name), weights=family.weights(0.5))
+    return sequence.at(segment, u, v, name=name)
 
 
 def frame_ifs_name(config_name: str, frame: int) -> str:
     return f"{config_name}-{frame_name(frame).replace('_', '-')}"
 
 
+def _width(value: float) -> str:
+    return "inf" if math.isinf(value) else f"{value:.3f}"
+
+
 def compute_path(run: "Pipeline") -> None:
-    config, ws, family = run.config, run.ws, run.family
-    locus = read_locus(ws.locus_npz)
-
-    def exact_test(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-        # The verdict at each frame's own (u, v), not its grid cell's.
-        return connected_batch(family.linear(u), family.translation(v),
-                               tolerance=config.locus.tolerance)
-
-    planned = plan_path(locus, frames=config.frames, mode=config.path.mode,
-                        ease=config.path.ease, test=exact_test)
-    if planned.message:
-        run.warn(f"{config.file}: {planned.message}")
+    config, ws, sequence = run.config, run.ws, run.sequence
+    loci = [read_locus(ws.locus_npz(k)) for k in range(ws.segments)]
+    film = plan_film(sequence, loci, frames=config.frames, holds=list(config.holds),
+                     loop=config.loop, mode=config.path.mode, route=config.path.route,
+                     pacing=config.path.pacing, ease=config.path.ease,
+                     tolerance=config.locus.tolerance)
+    planned = film.planned
+    for message in film.messages:
+        run.warn(f"{config.file}: {message}")
     for k in range(config.frames):
-        ifs = frame_ifs(family, planned.u[k], planned.v[k], name=frame_ifs_name(config.name, k))
+        ifs = frame_ifs(sequence, int(planned.segment[k]), planned.u[k], planned.v[k],
+                        name=frame_ifs_name(config.name, k))
         write_if_changed(ws.frame_ifs(k), ifs_to_yaml(ifs))
     write_path(ws.path_csv, planned)
-    title = (f"Connectedness locus of {config.name}: {config.initial.name} -> "
-             f"{config.final.name}")
-    write_image(ws.locus_png, locus_figure(locus, title=title, path_u=planned.u,
-                                           path_v=planned.v))
-    run.say(f"path: {config.frames} frames, {int(planned.connected.sum())} connected")
+    for k, ((a, b), locus) in enumerate(zip(sequence.segments, loci)):
+        mine = planned.segment == k
+        which = f", segment {k}" if ws.segments > 1 else ""
+        title = (f"Connectedness locus of {config.name}{which}: {sequence.keyframes[a].name} "
+                 f"-> {sequence.keyframes[b].name}")
+        # The segment's frames, and its end: the next keyframe's frame (in the next segment).
+        path_u, path_v = planned.u[mine], planned.v[mine]
+        if (path_u[-1], path_v[-1]) != (1.0, 1.0):
+            path_u, path_v = np.append(path_u, 1.0), np.append(path_v, 1.0)
+        write_image(ws.locus_png(k), locus_figure(locus, title=title, path_u=path_u,
+                                                  path_v=path_v))
+    parts = [f"{r.frames} frames, bottleneck {_width(r.bottleneck)} of widest "
+             f"{_width(r.widest)}, length {r.length:.2f} (shortest {r.shortest_length:.2f})"
+             for r in film.reports]
+    run.say(f"path: {config.frames} frames, {int(planned.connected.sum())} connected; "
+            + "; ".join(f"segment {k}: {p}" if len(parts) > 1 else p
+                        for k, p in enumerate(parts)))

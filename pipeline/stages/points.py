@@ -39,11 +39,12 @@ def frame_points(ifs: IFS, count: int, *, seed: int) -> np.ndarray:
 
 
 def _points_of_frames(frames: np.ndarray, run: "Pipeline", planned: PlannedPath):
-    config, family = run.config, run.family
+    config, sequence = run.config, run.sequence
     boxes = np.empty((len(frames), 2, 3))
-    roles = np.empty((len(frames), family.n_maps))
+    roles = np.empty((len(frames), sequence.n_maps))
     for i, k in enumerate(frames):
-        ifs = frame_ifs(family, planned.u[k], planned.v[k], name=frame_ifs_name(config.name, k))
+        ifs = frame_ifs(sequence, int(planned.segment[k]), planned.u[k], planned.v[k],
+                        name=frame_ifs_name(config.name, k))
         records = frame_points(ifs, config.points.count, seed=config.seed)
         write_ply(run.ws.frame_ply(k), records)
         xyz = np.stack([records["x"], records["y"], records["z"]], axis=1)
@@ -57,7 +58,7 @@ def compute_points(run: "Pipeline") -> None:
     planned = read_path(run.ws.path_csv)
     frames = run.config.frames
     boxes = np.empty((frames, 2, 3))
-    roles = np.empty((frames, run.family.n_maps))
+    roles = np.empty((frames, run.sequence.n_maps))
     if frames * run.config.points.count >= COMPILED_MIN_POINTS:
         # Loaded once here, before the workers fork, rather than once in each of them.
         load_compiled_chaos_game()

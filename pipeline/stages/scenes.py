@@ -25,7 +25,7 @@ __all__ = ["compute_scenes"]
 
 def _scenes_of_frames(frames: np.ndarray, run: "Pipeline", frame: dict) -> None:
     config, ws = run.config, run.ws
-    dimension = config.initial.dimension
+    dimension = config.dimension
     for k in frames:
         data = ws.frame_data(k, config.style)
         records = read_ply(ws.frame_ply(k))
@@ -34,7 +34,7 @@ def _scenes_of_frames(frames: np.ndarray, run: "Pipeline", frame: dict) -> None:
                                     shape=frame["shape"])
             write_if_changed(data, df3_bytes(density))
         else:
-            write_if_changed(data, spheres_inc(records, run.family.n_maps, dimension))
+            write_if_changed(data, spheres_inc(records, run.sequence.n_maps, dimension))
         pov = frame_pov(frame=k, frames=config.frames, style=config.style, dimension=dimension,
                         roles=frame["roles"][k], bounds=frame["bounds"],
                         frame_box=frame["boxes"][k], seed=config.seed,
@@ -48,7 +48,7 @@ def compute_scenes(run: "Pipeline") -> None:
     started = time.time()
     config = run.config
     boxes, roles = read_bounds(run.ws.bounds)
-    bounds = scene_bounds(boxes, config.initial.dimension,
+    bounds = scene_bounds(boxes, config.dimension,
                           thickness=config.scene.cloud_thickness)
     extent = float(np.max((bounds[1] - bounds[0])[:2]))
     # Spheres about as wide as the spacing of points spread over the picture's area.

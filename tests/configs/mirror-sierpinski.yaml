@@ -17,3 +17,7 @@ style: points
 points: {count: 6000}
 locus: {resolution: 16}
 render: {width: 160, height: 90}
+# The references were made by the original planner: maps paired by geometry, the shortest
+# route, frames even in (u, v).  These keys keep it, so the references still hold.
+correspondence: geometric
+path: {route: shortest, pacing: uv}

@@ -269,6 +269,8 @@ def main() -> int:
     from tests.bench_chaos import bench_chaos_game
     bench_chaos_game()
     bench_hd_frames()
+    from tests.bench_pacing import bench_pacing
+    bench_pacing()
     return 0
 
 

@@ -1,9 +1,11 @@
 """A single-node SLURM cluster (Debian's slurm-wlm and munge) in a temporary folder.
 
-Used by the test that submits the generated prepare / frames-array / movie jobs for real.  It
-needs root and the packages (`.ci/run` installs them); elsewhere the test is skipped.  The
-cluster's configuration lives in its folder and reaches the SLURM commands through the
-SLURM_CONF environment variable, so nothing under /etc is written.
+Used by the tests that submit the generated prepare / frames-array / movie jobs, and
+dask-jobqueue's worker jobs, for real.  It needs root and the packages (`.ci/run` installs
+them); elsewhere those tests are skipped.  Everything lives in its folder: the configuration
+(which reaches the SLURM commands through the SLURM_CONF environment variable), its own munged
+with its own key and socket, and ports of its own, so nothing under /etc or /run is touched and
+two test runs on one machine do not meet.
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ from __future__ import annotations
 import contextlib
 import os
 import shutil
+import signal
 import socket
 import subprocess
 import time
@@ -30,9 +33,13 @@ def slurm_missing() -> str | None:
         return f"not installed: {', '.join(missing)} (apt-get install -y slurm-wlm munge)"
     if os.geteuid() != 0:
         return "starting slurmctld, slurmd and munged needs root"
-    if not Path("/etc/munge/munge.key").exists():
-        return "no /etc/munge/munge.key"
     return None
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("", 0))
+        return s.getsockname()[1]
 
 
 def _config(folder: Path) -> str:
@@ -40,8 +47,11 @@ def _config(folder: Path) -> str:
     cpus = os.cpu_count() or 1
     return f"""ClusterName=pipeline-test
 SlurmctldHost={host}
+SlurmctldPort={_free_port()}
+SlurmdPort={_free_port()}
 SlurmUser=root
 AuthType=auth/munge
+AuthInfo=socket={folder}/munge/socket
 ProctrackType=proctrack/linuxproc
 TaskPlugin=task/none
 SelectType=select/cons_tres
@@ -62,24 +72,41 @@ PartitionName=test Nodes={host} Default=YES MaxTime=INFINITE State=UP
 """
 
 
+def _start_munged(folder: Path) -> None:
+    """A munged of this cluster's own (as root, hence --force), with a fresh key."""
+    folder.mkdir(mode=0o755, parents=True, exist_ok=True)
+    key = folder / "key"
+    key.write_bytes(os.urandom(1024))
+    key.chmod(0o400)
+    try:
+        subprocess.run(["munged", "--force", f"--socket={folder}/socket", f"--key-file={key}",
+                        f"--pid-file={folder}/pid", f"--log-file={folder}/log",
+                        f"--seed-file={folder}/seed"], check=True, capture_output=True)
+    except subprocess.CalledProcessError as exc:
+        raise SlurmDidNotStart(f"munged failed: {exc.stderr.decode().strip()[-300:]}; "
+                               f"see {folder}/log") from None
+
+
+def _stop(pid_file: Path) -> None:
+    with contextlib.suppress(OSError, ValueError):
+        os.kill(int(pid_file.read_text()), signal.SIGTERM)
+
+
 @contextlib.contextmanager
 def local_slurm(folder: Path):
-    """Start munged (unless running), slurmctld and slurmd; yield the environment to use."""
+    """Start munged, slurmctld and slurmd; yield the environment to use."""
     for sub in ("state", "spool"):
         (folder / sub).mkdir(parents=True, exist_ok=True)
     conf = folder / "slurm.conf"
     conf.write_text(_config(folder))
     env = {**os.environ, "SLURM_CONF": str(conf)}
-    started_munge = False
-    if subprocess.run(["pgrep", "-x", "munged"], capture_output=True).returncode != 0:
-        Path("/run/munge").mkdir(parents=True, exist_ok=True)
-        shutil.chown("/run/munge", "munge", "munge")
-        subprocess.run(["su", "-s", "/bin/sh", "munge", "-c", "/usr/sbin/munged"], check=True)
-        started_munge = True
+    _start_munged(folder / "munge")
     try:
         subprocess.run(["slurmctld", "-f", str(conf)], env=env, check=True)
         subprocess.run(["slurmd", "-f", str(conf)], env=env, check=True)
     except subprocess.CalledProcessError as exc:
+        for pid_file in ("slurmd.pid", "slurmctld.pid", "munge/pid"):
+            _stop(folder / pid_file)
         raise SlurmDidNotStart(f"{exc}; see {folder}/slurmctld.log") from None
     try:
         deadline = time.time() + 60
@@ -94,8 +121,5 @@ def local_slurm(folder: Path):
         yield env
     finally:
         subprocess.run(["scancel", "--user=root"], env=env, capture_output=True)
-        for pid_file in ("slurmd.pid", "slurmctld.pid"):
-            with contextlib.suppress(OSError, ValueError):
-                os.kill(int((folder / pid_file).read_text()), 15)
-        if started_munge:
-            subprocess.run(["pkill", "-x", "munged"], capture_output=True)
+        for pid_file in ("slurmd.pid", "slurmctld.pid", "munge/pid"):
+            _stop(folder / pid_file)

@@ -2,12 +2,14 @@
 
 import contextlib
 import os
+import shutil
 import signal
 import socket
 import subprocess
 import sys
 import threading
 import time
+import zipfile
 
 import numpy as np
 import pytest
@@ -15,9 +17,10 @@ import pytest
 from pipeline.formats.config import load_config
 from pipeline.formats.images import read_image
 from pipeline.engine.runner import Pipeline
+from pipeline.tools.dask import package_zip, ship_styles
 
 from .conftest import REPO, run_pipeline
-from .dask_local import local_dask_cluster
+from .dask_local import local_dask_cluster, node_environment
 from .slurm_local import SlurmDidNotStart, local_slurm, slurm_missing
 
 pytestmark = pytest.mark.slow
@@ -25,9 +28,21 @@ CONFIG = REPO / "tests" / "configs" / "points-dragon.yaml"
 
 
 @pytest.fixture
-def dask_cluster():
-    """A real scheduler and two single-threaded worker processes on 127.0.0.1."""
-    with local_dask_cluster(2) as cluster:
+def node(tmp_path):
+    """What a cluster's node has: the pinned packages, and nothing of the checkout."""
+    node = node_environment(tmp_path / "node")
+    probe = subprocess.run([node.python, "-c", "import pipeline"], cwd=node.folder, env=node.env,
+                           capture_output=True, text=True)
+    assert probe.returncode == 1 and "No module named 'pipeline'" in probe.stderr, probe.stderr
+    assert "PYTHONPATH" not in node.env
+    return node
+
+
+@pytest.fixture
+def dask_cluster(node):
+    """A real scheduler and two single-threaded worker processes on 127.0.0.1, running as on
+    a cluster's nodes: outside the checkout, unable to import this package."""
+    with local_dask_cluster(2, node=node) as cluster:
         yield cluster
 
 
@@ -35,20 +50,104 @@ def frames_of(root):
     return {p.name: read_image(p) for p in sorted((root / "frames").glob("frame_*.png"))}
 
 
-def test_dask_frames_are_pixel_identical_to_local(tmp_path, dask_cluster):
-    address, _ = dask_cluster
+def assert_same_frames(local, other, count):
+    a, b = frames_of(local), frames_of(other)
+    assert list(a) == list(b) and len(a) == count
+    for name in a:
+        assert np.array_equal(a[name], b[name]), name
+
+
+def uploads(client):
+    """The names of the package zips uploaded to the cluster's workers."""
+    return {name for name in client.run_on_scheduler(lambda dask_scheduler:
+                                                     list(dask_scheduler.worker_plugins))
+            if name.startswith("pipeline-")}
+
+
+@pytest.fixture(scope="module")
+def local_frames(tmp_path_factory):
+    """CONFIG's frames rendered by the local executor."""
     config = load_config(CONFIG)
-    local = Pipeline(config, tmp_path / "local", quiet=True)
-    local.update("render", workers=2)
+    output = tmp_path_factory.mktemp("local")
+    Pipeline(config, output, quiet=True).update("render", workers=2)
+    return output / config.name
+
+
+def test_dask_nodes_without_the_checkout_render_frames_identical_to_local(tmp_path,
+                                                                           dask_cluster,
+                                                                           local_frames):
+    from dask.distributed import Client
+    address, _ = dask_cluster
     result = run_pipeline("render", CONFIG, "--output", tmp_path / "dask", "--executor", "dask",
                           "--address", address, "--quiet")
     assert result.returncode == 0, result.stderr
-    a, b = frames_of(tmp_path / "local" / config.name), frames_of(tmp_path / "dask" / config.name)
-    assert list(a) == list(b) and len(a) == config.frames
-    for name in a:
-        assert np.array_equal(a[name], b[name]), name
-    log = (tmp_path / "dask" / config.name / "logs" / "frame_0003.log").read_text()
+    root = tmp_path / "dask" / "points-dragon"
+    assert_same_frames(local_frames, root, 9)
+    log = (root / "logs" / "frame_0003.log").read_text()
     assert f"host {socket.gethostname()}" in log and "seconds" in log
+    # The styles were read from their copy beside the scenes, not from the checkout.
+    link = next((root / "scenes").glob(".styles-*"))
+    assert os.readlink(link).startswith(str(root / "scenes" / ".styles") + "/")
+    with Client(address) as client:
+        # The scheduler never imported the package; the workers run the zip the client uploaded.
+        assert client.run_on_scheduler(lambda: [m for m in sys.modules if "pipeline" in m]) == []
+        (uploaded,) = uploads(client)
+        where = client.run(lambda: sys.modules["pipeline.tools.povray"].__file__)
+    assert len(where) == 2 and all(f"/{uploaded}/" in path for path in where.values())
+
+
+def test_a_worker_holding_other_code_renders_with_the_clients(tmp_path, dask_cluster,
+                                                              local_frames):
+    # A long-lived cluster whose workers imported an older version of the package: here one
+    # whose render_frame fails every frame.
+    from dask.distributed import Client
+    from distributed.diagnostics.plugin import UploadFile
+    address, _ = dask_cluster
+    old = tmp_path / "old"
+    shutil.copytree(REPO / "pipeline", old / "pipeline",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    with (old / "pipeline" / "tools" / "povray.py").open("a") as povray:
+        povray.write("\n\ndef render_frame(job, **options):\n"
+                     "    raise RenderError(job.frame, Path(job.pov), 'the old code ran')\n")
+    archive = tmp_path / "pipeline-old.zip"
+    with zipfile.ZipFile(archive, "w") as z:
+        for path in sorted((old / "pipeline").rglob("*.py")):
+            z.write(path, path.relative_to(old).as_posix())
+    with Client(address) as client:
+        client.register_plugin(UploadFile(str(archive)), name=archive.name)
+        loaded = client.run(lambda: __import__("pipeline.tools.dask") and
+                            sys.modules["pipeline.tools.dask"].__file__)
+        assert all("/pipeline-old.zip/" in path for path in loaded.values())
+        result = run_pipeline("render", CONFIG, "--output", tmp_path / "dask", "--executor",
+                              "dask", "--address", address, "--quiet")
+        assert result.returncode == 0, result.stderr
+        assert_same_frames(local_frames, tmp_path / "dask" / "points-dragon", 9)
+        (uploaded,) = uploads(client) - {archive.name}
+        loaded = client.run(lambda: sys.modules["pipeline.tools.povray"].__file__)
+    assert all(f"/{uploaded}/" in path for path in loaded.values())
+
+
+def test_the_shipped_code_and_styles_are_named_by_their_content(tmp_path):
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    one, code = package_zip(tmp_path / "a")
+    two, again = package_zip(tmp_path / "b")
+    assert code == again and one.name == two.name == f"pipeline-{code}.zip"
+    assert one.read_bytes() == two.read_bytes()
+    names = zipfile.ZipFile(one).namelist()
+    assert "pipeline/__init__.py" in names and "pipeline/tools/povray.py" in names
+    assert not [n for n in names if "__pycache__" in n or not n.endswith(".py")]
+    styles = tmp_path / "styles"
+    styles.mkdir()
+    (styles / "points.inc").write_text("// one\n")
+    first = ship_styles(styles, tmp_path / "scenes")
+    assert ship_styles(styles, tmp_path / "scenes") == first
+    assert (first / "points.inc").read_text() == "// one\n"
+    (styles / "points.inc").write_text("// two\n")
+    second = ship_styles(styles, tmp_path / "scenes")
+    assert second != first and (second / "points.inc").read_text() == "// two\n"
+    assert sorted(p.name for p in (tmp_path / "scenes" / ".styles").iterdir()) == \
+        sorted([first.name, second.name])              # no temporary folder left behind
 
 
 def test_a_killed_worker_costs_no_frame(tmp_path, dask_cluster, write):
@@ -181,6 +280,41 @@ def test_generated_jobs_run_on_a_real_single_node_slurm(tmp_path):
     assert "render:" not in movie_log
 
 
+@pytest.mark.skipif(slurm_missing() is not None, reason=f"no local SLURM: {slurm_missing()}")
+def test_slurm_cluster_workers_without_the_checkout_render_frames_identical_to_local(
+        tmp_path, node, write, local_frames):
+    # No render.address: dask-jobqueue's SLURMCluster runs the scheduler in the submitting
+    # process and submits its workers as SLURM jobs, which run the node's python.
+    text = CONFIG.read_text().replace("../../configs/", str(REPO / "configs") + "/")
+    config = write("on-slurm.yaml", text.replace("render: {", "render: {executor: dask, ")
+                   + "cluster: {cores: 1, memory: 1GB, jobs: 2, walltime: '00:10:00'}\n")
+    logs = node.folder / "dask-logs"
+    with contextlib.ExitStack() as stack:
+        try:
+            slurm = stack.enter_context(local_slurm(tmp_path / "slurm"))
+        except SlurmDidNotStart as exc:
+            pytest.skip(f"a local SLURM could not be started on this machine: {exc}")
+        # What a site sets in dask-jobqueue's configuration: the nodes' python, the
+        # scheduler's host (loopback here), where the jobs' logs go.
+        env = {**node.env, "SLURM_CONF": slurm["SLURM_CONF"],
+               "DASK_JOBQUEUE__SLURM__PYTHON": str(node.python),
+               "DASK_JOBQUEUE__SLURM__SCHEDULER_OPTIONS": "{'host': '127.0.0.1'}",
+               "DASK_JOBQUEUE__SLURM__LOG_DIRECTORY": str(logs)}
+        # The jobs start in the folder they are submitted from: the node's, not the checkout.
+        result = subprocess.run([sys.executable, "-m", "pipeline", "render", str(config),
+                                 "--output", str(tmp_path / "out")], cwd=node.folder, env=env,
+                                capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert "(dask on SLURM)" in result.stderr
+    assert_same_frames(local_frames, tmp_path / "out" / "points-dragon", 9)
+    jobs = sorted(logs.glob("dask-worker-*.err"))
+    assert len(jobs) == 2, result.stderr                # one worker per SLURM job
+    for job in jobs:
+        text = job.read_text()
+        assert "Registered to:      tcp://127.0.0.1:" in text, text[-2000:]
+        assert "Starting Worker plugin pipeline-" in text, text[-2000:]
+
+
 @contextlib.contextmanager
 def silent_server():
     """A port on loopback that accepts connections and never answers."""
@@ -248,3 +382,15 @@ def test_make_honours_the_configs_dask_executor(tmp_path, dask_cluster, write):
     assert f"(dask at {address})" in result.stderr
     assert "render-frame" not in result.stdout         # no frame group rendered here
     assert len(list((tmp_path / "out" / "points-dragon" / "frames").glob("frame_*.png"))) == 9
+
+
+def test_a_worker_without_the_uploaded_code_names_what_is_missing(tmp_path):
+    # This process runs the checkout's code, and no pipeline-missing.zip is on its sys.path.
+    from pipeline.tools.dask import render_frame_task
+    fields = {"frame": 4, "pov": str(tmp_path / "frame_0004.pov")}
+    result = render_frame_task(fields, 1, 0, 10.0, "missing")
+    assert result["status"] == "failed" and result["frame"] == 4
+    pov, tail, log = result["error"]
+    assert pov == fields["pov"] and log is None
+    assert tail == ("the code the client uploaded cannot be imported on this worker: "
+                    "pipeline-missing.zip is not on this worker's sys.path")

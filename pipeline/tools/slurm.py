@@ -1,4 +1,8 @@
-"""SLURM batch jobs: prepare (locus .. scenes), an array of frame shards, then the movie."""
+"""SLURM batch jobs: prepare (locus .. scenes), an array of frame shards, then the movie.
+
+The scripts run the checkout's command line (they ``cd`` into it and put it on ``PYTHONPATH``),
+so their nodes share the checkout.  Dask's workers need nothing of it: see ``tools.dask``.
+"""
 
 from __future__ import annotations
 

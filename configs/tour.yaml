@@ -11,6 +11,8 @@ keyframes:
   - ifs/barnsley-fern.yaml
   - ifs/tree.yaml
 loop: true
+# The library's shapes come in every size (the fern is ten times the triangle): one size for all.
+fit: true
 frames: 240
 fps: 24
 seed: 7

@@ -9,6 +9,7 @@ A config ``configs/NAME.yaml``::
       - ifs/cloud-puffs.yaml
     loop: false                      # true: and back to the first, to play on repeat
     hold: 1                          # frames each keyframe is shown (frames counts them)
+    fit: false                       # true: every keyframe scaled to a unit box on y = 0
     correspondence: auto             # auto | geometric | [j_0, j_1, ...] (map k of a keyframe
                                      #   becomes map j_k of the next), or a list of those,
                                      #   one per segment
@@ -47,7 +48,7 @@ from ..maths.connectivity import DEFAULT_TOLERANCE
 from ..maths.ifs import IFS
 from ..maths.pacing import PACINGS
 from ..maths.path import ROUTES
-from ..maths.sequence import segment_ends
+from ..maths.sequence import fitted, segment_ends
 from .checkout import CONFIG_DIR
 from .errors import InputError, key_label, kind_of
 from .ifs_file import NAME_PATTERN, ifs_to_document, load_ifs, load_yaml, parse_ifs
@@ -227,6 +228,13 @@ class SceneSettings:
 
 
 @dataclass(frozen=True)
+class CameraSettings:
+    # Degrees the camera turns about the vertical axis through the attractor over the whole
+    # film (a loop that comes back to its start looks seamless with a multiple of 360).
+    orbit: float = setting(0.0, _real(-3600.0, 3600.0))
+
+
+@dataclass(frozen=True)
 class RenderSettings:
     width: int = setting(480, _integer(16, 16384, even=True))
     height: int = setting(270, _integer(16, 16384, even=True))
@@ -277,6 +285,10 @@ class Settings:
     keyframes: list | None = setting(None, _keyframes)
     loop: bool = setting(False, _boolean)
     hold: int = setting(1, _integer(1, 100000))
+    # Move and scale every keyframe so that its attractor's bounding box has its larger side 1
+    # and stands on y = 0 (pipeline/maths/sequence.py: fitted): shapes of the library come in
+    # every size, and a film through them should not shrink some to a dot.
+    fit: bool = setting(False, _boolean)
     correspondence: str | list = setting("auto", _correspondence)
     extra_turns: int = setting(0, _integer(-8, 8))
     frames: int = setting(96, _integer(2, 100000))
@@ -287,6 +299,7 @@ class Settings:
     locus: LocusSettings = section(LocusSettings)
     path: PathSettings = section(PathSettings)
     scene: SceneSettings = section(SceneSettings)
+    camera: CameraSettings = section(CameraSettings)
     render: RenderSettings = section(RenderSettings)
     cluster: ClusterSettings = section(ClusterSettings)
     movie: MovieSettings = section(MovieSettings)
@@ -519,6 +532,8 @@ def load_config(argument: str | Path) -> MorphConfig:
     keyframes, holds, files = [], [], []
     for key, reference, hold in _keyframe_references(settings, origin):
         ifs, file = _load_ifs_reference(reference, path, key)
+        if settings.fit:
+            ifs = fitted(ifs)
         if keyframes and ifs.dimension != keyframes[0].dimension:
             raise InputError(origin, key, f"IFS dimensions differ: the first keyframe is "
                              f"{keyframes[0].dimension}-D, this one {ifs.dimension}-D")

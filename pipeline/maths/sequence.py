@@ -33,7 +33,7 @@ from .morph import MorphFamily, build_morph, map_cost
 
 __all__ = ["Pairing", "MapChain", "Sequence", "segment_ends", "padded", "extend_chain",
            "geometric_pairing", "explicit_pairing", "all_pairings", "pairing_cost",
-           "build_sequence"]
+           "build_sequence", "fitted"]
 
 Pairing = list[tuple[int, int]]
 """(position, map of the next keyframe) pairs, sorted."""
@@ -223,3 +223,33 @@ def build_sequence(keyframes: list[IFS], pairings: list[Pairing], *, loop: bool,
         weights = weights + (1.0 / len(ends)) * w
     return Sequence(keyframes=tuple(keyframes), chain=chain, families=tuple(families),
                     weights=weights / weights.sum())
+
+
+def fitted(ifs: IFS) -> IFS:
+    """``ifs`` moved and scaled so that its attractor's bounding box has its larger side 1,
+    stands on y = 0 and is centred on the other axes.
+
+    The maps are conjugated by S(x) = s x + t: S T_i S^-1 has attractor S(A), the same linear
+    part C_i and the translation s b_i + t - C_i t, so shape, connectedness and the chaos
+    game's words are unchanged.
+
+    >>> from pipeline.maths.ifs import default_weights, attractor_bbox
+    >>> linear = np.stack([0.5 * np.eye(2)] * 3)
+    >>> big = IFS("t", linear, np.array([[0.0, 0.0], [8.0, 0.0], [4.0, 6.0]]),
+    ...           default_weights(linear))
+    >>> np.round(attractor_bbox(fitted(big)), 2).tolist()
+    [[-0.5, 0.0], [0.5, 0.75]]
+    """
+    from .ifs import attractor_bbox
+    box = attractor_bbox(ifs, n_points=20000, seed=0)
+    side = float((box[1] - box[0]).max())
+    if side <= 0:
+        return ifs
+    s = 1.0 / side
+    centre = 0.5 * (box[0] + box[1])
+    shift = -s * centre
+    if ifs.dimension >= 2:
+        shift[1] = -s * box[0, 1]                 # standing on y = 0
+    translation = s * ifs.translation + shift - ifs.linear @ shift
+    return dataclasses.replace(ifs, translation=translation,
+                               source=f"{ifs.source} (fitted to a unit box)".strip())

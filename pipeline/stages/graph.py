@@ -71,7 +71,7 @@ STAGES: tuple[Stage, ...] = (
           writes=("points/bounds.npz", "points/{frame}.ply")),
     Stage("scenes", "write per-frame POV-Ray scenes (scenes/frame_NNNN.pov)",
           run="pipeline.stages.scenes:compute_scenes", after=("points",),
-          config=("style", "scene", "seed"),
+          config=("style", "scene", "camera", "seed"),
           writes=("scenes/{frame}.pov",)),
     Stage("render", "render frames with POV-Ray (frames/frame_NNNN.png)",
           run="pipeline.tools.povray:render_frame", after=("scenes",),

@@ -1,6 +1,7 @@
 # Fractal metamorphosis render pipeline: one IFS becomes another, filmed with POV-Ray.
 #
 #   make movie CONFIG=cloud.yaml     every stage, up to OUTPUT/NAME/NAME.mp4
+#   make movie QUALITY=final         the same film at full quality, in OUTPUT/NAME-final/
 #   make test                        the test suite (sets itself up on a fresh machine)
 #
 # Stages are file targets (their stamps), so a second `make movie` does nothing and
@@ -13,6 +14,10 @@ SHELL := /bin/bash
 
 CONFIG ?= cloud.yaml
 OUTPUT ?= output
+# QUALITY=final: the config's final preset (full HD, antialiased, motion blur), rendered into
+# OUTPUT/NAME-final/; empty: the config's own quality key (draft unless it says otherwise).
+QUALITY ?=
+QFLAG := $(if $(QUALITY),--quality $(QUALITY))
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
@@ -39,7 +44,7 @@ refuse = $(error $(1) "$(value $(1))": make cannot use a path with a space or an
 $(if $(call unsafe,OUTPUT),$(call refuse,OUTPUT))
 $(if $(call unsafe,CONFIG),$(call refuse,CONFIG))
 $(if $(call unsafe,CURDIR),$(call refuse,CURDIR))
-PLAN := $(OUTPUT)/.make/$(subst /,__,$(CONFIG)).mk
+PLAN := $(OUTPUT)/.make/$(subst /,__,$(CONFIG))$(if $(QUALITY),.$(QUALITY)).mk
 include $(PLAN)
 # Re-planned when what the plan was made from changed (PLAN_DEPS, which the plan lists: the
 # config, its IFS files, the package's code, the styles), when one of those is gone, or with
@@ -47,7 +52,7 @@ include $(PLAN)
 $(PLAN): $(if $(PLAN_DEPS),$(wildcard $(PLAN_DEPS)),FORCE) \
          $(if $(filter-out $(wildcard $(PLAN_DEPS)),$(PLAN_DEPS)),FORCE) \
          $(if $(filter $(JOBS),$(PLAN_JOBS)),,FORCE) | $(SETUP) tools
-	@$(PIPE) plan $(CONFIG) --output $(OUTPUT) --makefile $@ --jobs $(JOBS)
+	@$(PIPE) plan $(CONFIG) --output $(OUTPUT) --makefile $@ --jobs $(JOBS) $(QFLAG)
 endif
 
 ## help: list the targets

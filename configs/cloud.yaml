@@ -11,6 +11,4 @@ frames: 96
 fps: 24
 seed: 11
 style: cloud
-points: {count: 60000}
 locus: {resolution: 48}
-render: {width: 480, height: 270}

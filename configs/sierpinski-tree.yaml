@@ -7,6 +7,4 @@ frames: 96
 fps: 24
 seed: 4
 style: tree
-points: {count: 30000}
 locus: {resolution: 64}
-render: {width: 480, height: 270}

@@ -17,6 +17,4 @@ frames: 240
 fps: 24
 seed: 7
 style: points
-points: {count: 30000}
 locus: {resolution: 64}
-render: {width: 480, height: 270}

@@ -47,6 +47,8 @@ def _parser() -> argparse.ArgumentParser:
         sub = commands.add_parser(name, help=help_text, description=help_text)
         if config:
             sub.add_argument("config", help="a config file, or a name in configs/")
+            sub.add_argument("--quality", choices=("draft", "final"),
+                             help="the config's quality preset (default: its quality key)")
         sub.add_argument("--output", default="output", metavar="DIR",
                          help="output root; results go under DIR/NAME/ (default: output)")
         return sub
@@ -116,7 +118,7 @@ def _run(args: argparse.Namespace) -> int:
 
     if args.command == "inspect":
         return _inspect(args)
-    config = load_config(args.config)
+    config = load_config(args.config, quality=getattr(args, "quality", None))
     if args.command == "check":
         return _check(config)
     if args.command == "morph":

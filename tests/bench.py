@@ -233,28 +233,51 @@ def bench_many_maps() -> None:
 
 
 def bench_hd_frames() -> None:
-    """One 1920 x 1080 frame per style, antialiased, and what the default movie would cost."""
-    import yaml
-    print("\n## One 1920 x 1080 frame per style (antialias 0.3, twice the points), and the "
-          "default movie at 1080p")
+    """One frame per style at the final preset (1920 x 1080, antialiased, its points and
+    motion blur), and what the default movie would cost."""
+    print("\n## One frame per style at quality final (1920 x 1080, antialias 0.3, the final "
+          "points, motion blur 8), and the default movie at 1080p")
     cores = os.cpu_count() or 1
     for name in ("cloud.yaml", "sierpinski-tree.yaml", "dragon-sierpinski.yaml"):
-        doc = yaml.safe_load((REPO / "configs" / name).read_text())
-        doc.setdefault("render", {}).update(width=1920, height=1080, antialias=0.3)
-        doc.setdefault("points", {})["count"] = 2 * load_config(name).points.count
         with tempfile.TemporaryDirectory() as folder:
-            config_file = Path(folder) / name
-            config_file.write_text(yaml.safe_dump(doc))
-            config = load_config(config_file)
+            config = load_config(name, quality="final")
             pipeline = Pipeline(config, Path(folder) / "out", quiet=True)
             frame = config.frames // 2
             pipeline.update("render", [frame], progress=False)
             cpu, wall, _ = povray_figures(pipeline.ws.logs_dir)
             movie = config.frames * cpu / cores
-            print(f"- {config.style:<7} ({name}): {cpu:.1f} CPU-s, {wall:.1f} s of wall; "
-                  f"{config.frames} frames on this machine ({cores} cores) about "
-                  f"{movie / 60:.1f} min, per node of a cluster N cores: {config.frames * cpu:.0f}"
-                  " / N core-seconds")
+            print(f"- {config.style:<7} ({name}, {config.points.count} points): {cpu:.1f} CPU-s, "
+                  f"{wall:.1f} s of wall; {config.frames} frames on this machine ({cores} cores)"
+                  f" about {movie / 60:.1f} min, per node of a cluster with N cores: "
+                  f"{config.frames * cpu:.0f} / N core-seconds")
+
+
+def bench_blur() -> None:
+    """Motion blur's cost: points, scenes and render of 24 frames from nothing, S = 8 against
+    no blur (the stages before points are shared and not counted)."""
+    import yaml
+    print("\n## Motion blur, 8 sub-frames against none: points + scenes + render of 24 frames "
+          "(goal: <= 1.3 x)")
+    for name in ("cloud.yaml", "dragon-sierpinski.yaml"):
+        seconds = {}
+        for samples in (1, 8):
+            doc = yaml.safe_load((REPO / "configs" / name).read_text())
+            doc.update(frames=24, motion_blur={"samples": samples})
+            with tempfile.TemporaryDirectory() as folder:
+                config_file = REPO / "configs" / f".bench-blur-{samples}.yaml"
+                try:
+                    config_file.write_text(yaml.safe_dump(doc))
+                    config = load_config(config_file)
+                    pipeline = Pipeline(config, Path(folder) / "out", quiet=True)
+                    pipeline.update("path")
+                    started = time.time()
+                    pipeline.update("render", progress=False)
+                    seconds[samples] = time.time() - started
+                finally:
+                    config_file.unlink(missing_ok=True)
+        ratio = seconds[8] / seconds[1]
+        print(f"- {name}: {seconds[1]:.1f} s without blur, {seconds[8]:.1f} s with 8 sub-frames: "
+              f"{ratio:.2f} x  [{'ok' if ratio <= 1.3 else 'MISSED'} vs 1.3 x]")
 
 
 def main() -> int:
@@ -269,6 +292,7 @@ def main() -> int:
     from tests.bench_chaos import bench_chaos_game
     bench_chaos_game()
     bench_hd_frames()
+    bench_blur()
     from tests.bench_pacing import bench_pacing
     bench_pacing()
     return 0

@@ -53,7 +53,7 @@ def make_include(ws: Workspace, *, frames: int, digests: dict[str, str], jobs: i
             targets = " ".join([stamp] + [str(p) for p in stage_outputs(ws, s)])
             lines.append(f"{s.make_goal}: {targets}")
             rules += [f"{targets} &: {prerequisites}",
-                      f"\t$(PIPE) {s.name} $(CONFIG) --output $(OUTPUT)", ""]
+                      f"\t$(PIPE) {s.name} $(CONFIG) --output $(OUTPUT) $(QFLAG)", ""]
             continue
         targets = _frame_targets(ws, s.name, frames)
         variable = f"{s.name.upper()}_TARGETS"
@@ -63,7 +63,7 @@ def make_include(ws: Workspace, *, frames: int, digests: dict[str, str], jobs: i
                   f".PRECIOUS: $({variable})"]
         if executor == "dask":
             rules += [f"$({variable}) &: {prerequisites}",
-                      f"\t$(PIPE) {s.name} $(CONFIG) --output $(OUTPUT) --quiet", ""]
+                      f"\t$(PIPE) {s.name} $(CONFIG) --output $(OUTPUT) $(QFLAG) --quiet", ""]
             continue
         # One group per job, interleaved: neighbouring frames cost about the same, so the
         # groups balance; each runs its share of the POV-Rays at once (render-frame --workers),

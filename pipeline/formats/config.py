@@ -10,6 +10,8 @@ A config ``configs/NAME.yaml``::
     loop: false                      # true: and back to the first, to play on repeat
     hold: 1                          # frames each keyframe is shown (frames counts them)
     fit: false                       # true: every keyframe scaled to a unit box on y = 0
+    quality: draft                   # draft | final (full HD, antialiased, blurred; its own
+                                     #   folder OUTPUT/NAME-final/)
     correspondence: auto             # auto | geometric | [j_0, j_1, ...] (map k of a keyframe
                                      #   becomes map j_k of the next), or a list of those,
                                      #   one per segment
@@ -21,6 +23,7 @@ A config ``configs/NAME.yaml``::
     points: {count: 30000}
     locus: {resolution: 64, tolerance: 0.005}
     path: {mode: connected, ease: true, route: roomy, pacing: shape}
+    motion_blur: {samples: 1, shutter: 0.5}   # sub-frames per frame (1: none), open fraction
     render: {width: 480, height: 270, quality: 9, antialias: 0, threads: 1, workers: 0,
              retries: 3, executor: local, address: null}   # executor: local | dask
     cluster: {queue: null, cores: 2, memory: 4GB, walltime: "01:00:00", jobs: 4}  # SLURM
@@ -177,6 +180,38 @@ def _pattern(regex: str, rule: str, *, optional: bool = False) -> Rule:
 
 _REQUIRED: Any = object()
 
+QUALITIES = ("draft", "final")
+# What `quality: final` (or `--quality final`, `make movie QUALITY=final`) sets wherever the
+# config does not set the key itself: full HD with antialiasing, points enough that a
+# full-size frame shows no grain, and motion blur.  Per style where styles differ.
+POINTS = {"draft": {"cloud": 60_000, "tree": 30_000, "points": 30_000},
+          "final": {"cloud": 600_000, "tree": 240_000, "points": 240_000}}
+QUALITY_PRESETS: dict[str, dict[str, Any]] = {
+    "draft": {},                      # the defaults: 480 x 270, no antialiasing, no blur
+    "final": {
+        "render": {"width": 1920, "height": 1080, "antialias": 0.3},
+        "motion_blur": {"samples": 8, "shutter": 0.5},
+    },
+}
+# The folder a final render goes to: OUTPUT/NAME-final/, so that switching presets never
+# throws away the other's frames.
+FINAL_SUFFIX = "-final"
+
+
+def _with_preset(doc: dict, quality: str) -> dict:
+    """``doc`` over the preset's values: a key the config writes wins."""
+    preset = dict(QUALITY_PRESETS[quality])
+    style = doc.get("style")
+    # A style that is not one is reported by its own rule, after this.
+    style = style if isinstance(style, str) and style in POINTS[quality] else "points"
+    preset["points"] = {"count": POINTS[quality][style]}
+    merged = dict(doc)
+    for key, values in preset.items():
+        written = doc.get(key)
+        if isinstance(written, dict) or written is None:
+            merged[key] = {**values, **(written or {})}
+    return merged
+
 
 def setting(default: Any, rule: Rule) -> Any:
     """A config key: its default (or required) and its rule, in one place."""
@@ -225,6 +260,14 @@ class SceneSettings:
     # lit: single scattering of sun and sky written out as emitting media (fast);
     # scattering: POV-Ray scattering media with media shadows (about 4x slower).
     cloud_media: str = setting("lit", _choice("lit", "scattering"))
+
+
+@dataclass(frozen=True)
+class MotionBlurSettings:
+    # Sub-frames each frame integrates (1: no blur), over this fraction of a frame interval
+    # centred on the frame's time; the frame's point budget is shared among them.
+    samples: int = setting(1, _integer(1, 64))
+    shutter: float = setting(0.5, _real(0.0, 1.0, open_low=True))
 
 
 @dataclass(frozen=True)
@@ -289,6 +332,9 @@ class Settings:
     # and stands on y = 0 (pipeline/maths/sequence.py: fitted): shapes of the library come in
     # every size, and a film through them should not shrink some to a dot.
     fit: bool = setting(False, _boolean)
+    # draft: fast settings to look at; final: QUALITY_PRESETS['final'] under every key the
+    # config does not write itself, into OUTPUT/NAME-final/.
+    quality: str = setting("draft", _choice(*QUALITIES))
     correspondence: str | list = setting("auto", _correspondence)
     extra_turns: int = setting(0, _integer(-8, 8))
     frames: int = setting(96, _integer(2, 100000))
@@ -296,6 +342,7 @@ class Settings:
     seed: int = setting(0, _integer(0, 2**32 - 1))
     style: str = setting("points", _choice(*STYLES))
     points: PointsSettings = section(PointsSettings)
+    motion_blur: MotionBlurSettings = section(MotionBlurSettings)
     locus: LocusSettings = section(LocusSettings)
     path: PathSettings = section(PathSettings)
     scene: SceneSettings = section(SceneSettings)
@@ -513,8 +560,11 @@ def _check_correspondences(config: MorphConfig, origin: str) -> None:
                              corr)
 
 
-def load_config(argument: str | Path) -> MorphConfig:
-    """Load, validate and complete a morph config (see the module docstring)."""
+def load_config(argument: str | Path, *, quality: str | None = None) -> MorphConfig:
+    """Load, validate and complete a morph config (see the module docstring).
+
+    ``quality`` (from the command line) overrides the config's own ``quality`` key.
+    """
     path = resolve_config_path(argument)
     doc = load_yaml(path)
     origin = str(path)
@@ -528,7 +578,17 @@ def load_config(argument: str | Path) -> MorphConfig:
     if not any(key in known for key in doc):
         raise InputError(origin, None, "must be a mapping of config keys (name, keyframes, "
                          "...), got a mapping with none of them")
-    settings = _validate(doc, Settings, origin)
+    if quality is not None:
+        check_setting("quality", quality, origin="command line", shown_as="--quality")
+    else:
+        quality = doc.get("quality", "draft")
+        problem = _choice(*QUALITIES)(quality)
+        if problem:
+            raise InputError(origin, "quality", problem, quality)
+    settings = _validate(_with_preset(doc, quality), Settings, origin)
+    settings = dataclasses.replace(settings, quality=quality)
+    if quality == "final":
+        settings = dataclasses.replace(settings, name=settings.name + FINAL_SUFFIX)
     keyframes, holds, files = [], [], []
     for key, reference, hold in _keyframe_references(settings, origin):
         ifs, file = _load_ifs_reference(reference, path, key)

@@ -67,7 +67,7 @@ STAGES: tuple[Stage, ...] = (
           writes=("path.csv", "{locus}.png", "ifs/{frame}.yaml")),
     Stage("points", "write per-frame point data (points/frame_NNNN.ply)",
           run="pipeline.stages.points:compute_points", after=("path",),
-          config=("points", "seed"),
+          config=("points", "motion_blur", "seed"),
           writes=("points/bounds.npz", "points/{frame}.ply")),
     Stage("scenes", "write per-frame POV-Ray scenes (scenes/frame_NNNN.pov)",
           run="pipeline.stages.scenes:compute_scenes", after=("points",),

@@ -14,6 +14,7 @@ from ..formats.ply import PLY_DTYPE, write_ply
 from ..maths.ifs import COMPILED_MIN_POINTS, IFS, chaos_game, load_compiled_chaos_game
 from ..maths.parallel import interleaved_map
 from ..maths.path import PlannedPath
+from ..maths.shutter import positions_at, subframe_times
 from ..scene.framing import trunk_roles
 from .path import frame_ifs, frame_ifs_name
 
@@ -23,7 +24,7 @@ if TYPE_CHECKING:
 __all__ = ["compute_points", "frame_points"]
 
 
-def frame_points(ifs: IFS, count: int, *, seed: int) -> np.ndarray:
+def frame_points(ifs: IFS, count: int, *, seed: int | list[int]) -> np.ndarray:
     """``count`` attractor points of one frame as a PLY_DTYPE record array.
 
     Every frame draws from a fresh generator seeded with the same ``seed``: the same random
@@ -45,12 +46,35 @@ def _points_of_frames(frames: np.ndarray, run: "Pipeline", planned: PlannedPath)
     for i, k in enumerate(frames):
         ifs = frame_ifs(sequence, int(planned.segment[k]), planned.u[k], planned.v[k],
                         name=frame_ifs_name(config.name, k))
-        records = frame_points(ifs, config.points.count, seed=config.seed)
+        if config.motion_blur.samples == 1:
+            records = frame_points(ifs, config.points.count, seed=config.seed)
+        else:
+            records = _blurred_points(run, planned, k)
         write_ply(run.ws.frame_ply(k), records)
         xyz = np.stack([records["x"], records["y"], records["z"]], axis=1)
         boxes[i] = [xyz.min(axis=0), xyz.max(axis=0)]
         roles[i] = trunk_roles(ifs.linear)
     return boxes, roles
+
+
+def _blurred_points(run: "Pipeline", planned: PlannedPath, k: int) -> np.ndarray:
+    """Frame k's points from its sub-frames along the path (pipeline/maths/shutter.py).
+
+    The frame's point budget is shared among the sub-frames, as flam3 does, so a blurred frame
+    costs about what a sharp one does; sub-frame i draws the same random words in every frame
+    (its own seed, [seed, i]), so a blurred film is as free of flicker as a sharp one.
+    """
+    config = run.config
+    blur = config.motion_blur
+    segment, u, v = positions_at(subframe_times(k, blur.samples, blur.shutter),
+                                 planned.segment, planned.u, planned.v, loop=config.loop)
+    count = config.points.count
+    shares = [count // blur.samples + (i < count % blur.samples) for i in range(blur.samples)]
+    parts = [frame_points(frame_ifs(run.sequence, int(segment[i]), u[i], v[i],
+                                    name=f"{frame_ifs_name(config.name, k)}-{i}"),
+                          shares[i], seed=[config.seed, i])
+             for i in range(blur.samples) if shares[i]]
+    return np.concatenate(parts)
 
 
 def compute_points(run: "Pipeline") -> None:
@@ -66,5 +90,7 @@ def compute_points(run: "Pipeline") -> None:
     for share, (b, r) in interleaved_map(_points_of_frames, frames, run, planned):
         boxes[share], roles[share] = b, r
     write_bounds(run.ws.bounds, boxes, roles)
-    run.say(f"points: {frames} frames x {run.config.points.count} points, "
+    samples = run.config.motion_blur.samples
+    blurred = f" in {samples} sub-frames each" if samples > 1 else ""
+    run.say(f"points: {frames} frames x {run.config.points.count} points{blurred}, "
             f"{time.time() - started:.1f} s")

@@ -148,6 +148,9 @@ def _run(args: argparse.Namespace) -> int:
         pipeline.update(args.command, frames, **options)
     else:
         pipeline.update(args.command)
+    for part in STAGES:
+        if part.part_of == args.command:
+            pipeline.update(part.name)
     return 0
 
 

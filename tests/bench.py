@@ -291,6 +291,8 @@ def main() -> int:
     bench_adaptive_locus()
     from tests.bench_chaos import bench_chaos_game
     bench_chaos_game()
+    from tests.bench_preview import bench_preview
+    bench_preview()
     bench_hd_frames()
     bench_blur()
     from tests.bench_pacing import bench_pacing

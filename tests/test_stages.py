@@ -89,8 +89,8 @@ def _keys(copy, out):
 
 
 @pytest.mark.parametrize("module, stale", [
-    ("maths/pacing.py", {"path", "points", "scenes"}),
-    ("maths/path.py", {"correspondence", "locus", "path", "points", "scenes"}),
+    ("maths/pacing.py", {"path", "points", "scenes", "preview"}),
+    ("maths/path.py", {"correspondence", "locus", "path", "points", "scenes", "preview"}),
     ("scene/spheres.py", {"scenes"}),
     ("tools/povray.py", {"render"}),
 ])

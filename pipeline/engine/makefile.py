@@ -75,4 +75,6 @@ def make_include(ws: Workspace, *, frames: int, digests: dict[str, str], jobs: i
             rules += [f"{' '.join(targets[k] for k in members)} &: {prerequisites}",
                       f"\t@$(PIPE) render-frame $(D) {' '.join(map(str, members))} "
                       f"{render_args}", ""]
+    # A stage that is part of another's goal: that goal makes it too.
+    lines += [f"{stage(s.part_of).make_goal}: {s.make_goal}" for s in STAGES if s.part_of]
     return "\n".join(lines + [""] + rules)

@@ -10,6 +10,7 @@ morph family per segment) and ``say``.
 from __future__ import annotations
 
 import importlib
+import json
 import sys
 import time
 from pathlib import Path
@@ -116,9 +117,21 @@ class Pipeline:
         # first to take the lock computes, and the others find the stage fresh once they get it.
         with locked(self.ws, name):
             if not self.is_fresh(name):
+                started = time.time()
                 stage_function(s)(self)
+                self.record_time(name, time.time() - started)
                 write_atomic(self.ws.stamp(name), self.stage_digest(name))
         return 0
+
+    def record_time(self, name: str, seconds: float) -> None:
+        """Add a stage's wall time to timings.json (what the report page shows)."""
+        text = read_text_or_none(self.ws.timings)
+        try:
+            timings = json.loads(text) if text else {}
+        except ValueError:
+            timings = {}
+        timings[name] = round(seconds, 3)
+        write_atomic(self.ws.timings, json.dumps(timings, indent=1) + "\n")
 
     # --- the per-frame stage ---------------------------------------------------------------
     def render_settings(self) -> dict:
@@ -169,6 +182,7 @@ class Pipeline:
                                             progress=progress and not self.quiet)
             where = f"{workers} workers x {threads} threads"
         if rendered:
+            self.record_time(FRAME_STAGE, time.time() - started)
             self.say(f"render: {rendered} frames in {time.time() - started:.1f} s ({where})")
         if errors:
             for error in errors:

@@ -296,6 +296,22 @@ class RenderSettings:
 
 
 @dataclass(frozen=True)
+class PreviewSettings:
+    # The density renderer of `make preview` (pipeline/scene/flame.py): a supersampled
+    # histogram of the chaos game, log-density tone mapping, colour by map.
+    width: int = setting(480, _integer(16, 16384, even=True))
+    height: int = setting(270, _integer(16, 16384, even=True))
+    samples_per_pixel: float = setting(25.0, _real(0.1, 100000.0))
+    supersample: int = setting(2, _integer(1, 4))
+    brightness: float = setting(4.0, _real(0.01, 1000.0))
+    gamma: float = setting(4.0, _real(0.1, 20.0))
+    colour_speed: float = setting(0.5, _real(0.0, 1.0))
+    filter_radius: float = setting(0.5, _real(0.0, 8.0))
+    # Density estimation (blur where the histogram is sparse): about 0.5 s a frame.
+    smoothing: float = setting(0.0, _real(0.0, 20.0))
+
+
+@dataclass(frozen=True)
 class ClusterSettings:
     queue: str | None = setting(None, _pattern(r"[A-Za-z0-9_.-]+", "must be a partition name",
                                                optional=True))
@@ -348,6 +364,7 @@ class Settings:
     scene: SceneSettings = section(SceneSettings)
     camera: CameraSettings = section(CameraSettings)
     render: RenderSettings = section(RenderSettings)
+    preview: PreviewSettings = section(PreviewSettings)
     cluster: ClusterSettings = section(ClusterSettings)
     movie: MovieSettings = section(MovieSettings)
 

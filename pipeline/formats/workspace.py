@@ -44,6 +44,10 @@ class Workspace:
         self.movie = self.root / f"{name}.mp4"
         self.contact = self.root / "contact.png"
         self.bounds = self.points_dir / "bounds.npz"
+        self.preview_dir = self.root / "preview"
+        self.preview_movie = self.root / "preview.mp4"
+        self.report = self.root / "report.html"
+        self.timings = self.root / "timings.json"
 
     def claim(self, config_file: str | Path) -> None:
         """Record that ``config_file`` owns this folder; refuse another config of the same name.
@@ -99,6 +103,9 @@ class Workspace:
 
     def frame_png(self, frame: int) -> Path:
         return self.frames_dir / f"{frame_name(frame)}.png"
+
+    def preview_png(self, frame: int) -> Path:
+        return self.preview_dir / f"{frame_name(frame)}.png"
 
     def frame_log(self, frame: int) -> Path:
         return self.logs_dir / f"{frame_name(frame)}.log"

@@ -45,6 +45,9 @@ class Stage:
     the upstream digests: a frame whose scene did not change is not rendered again."""
     goal: str = ""
     """Its Make goal (default: the name; its command-line verb is always the name)."""
+    part_of: str = ""
+    """Another stage whose goal and command bring this one up to date too, after it (the
+    report is part of the movie: `make movie` writes it)."""
 
     @property
     def make_goal(self) -> str:
@@ -83,6 +86,10 @@ STAGES: tuple[Stage, ...] = (
           run="pipeline.stages.movie:compute_movie", after=("render",),
           config=("fps", "movie", "frames"),
           writes=("{name}.mp4", "contact.png")),
+    Stage("preview", "film the path with the density renderer, no POV-Ray (preview.mp4)",
+          run="pipeline.stages.preview:compute_preview", after=("path",),
+          config=("preview", "seed", "fps", "movie.crf"),
+          writes=("preview/{frame}.png", "preview.mp4")),
 )
 
 _BY_NAME = {s.name: s for s in STAGES}

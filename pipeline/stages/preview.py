@@ -1,0 +1,74 @@
+"""The preview stage: the film's path drawn by the density renderer (pipeline/scene/flame.py)
+in seconds, without POV-Ray, to preview/frame_NNNN.png and preview.mp4.
+
+It shares every stage before the points with the POV-Ray film (the same correspondence, loci
+and path), so the preview shows exactly the motion the film will have; every frame draws the
+same random words (the config's seed), framed once for the whole film.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..formats.errors import StageFailed
+from ..formats.images import write_image
+from ..formats.path_csv import read_path
+from ..maths import splat
+from ..maths.ifs import load_compiled_chaos_game
+from ..maths.parallel import interleaved_map
+from ..scene.flame import film_bounds, picture_box, render_density
+from ..tools.ffmpeg import MovieError, encode_movie
+from .path import frame_ifs, frame_ifs_name
+
+if TYPE_CHECKING:
+    from ..engine.runner import Pipeline
+
+__all__ = ["compute_preview"]
+
+
+def _frame_ifs(run: "Pipeline", planned, k: int):
+    return frame_ifs(run.sequence, int(planned.segment[k]), planned.u[k], planned.v[k],
+                     name=frame_ifs_name(run.config.name, k))
+
+
+def _boxes(frames: np.ndarray, run: "Pipeline", planned) -> np.ndarray:
+    return np.array([picture_box(_frame_ifs(run, planned, k), seed=run.config.seed)
+                     for k in frames])
+
+
+def _render(frames: np.ndarray, run: "Pipeline", planned, bounds: np.ndarray) -> None:
+    p = run.config.preview
+    for k in frames:
+        image = render_density(_frame_ifs(run, planned, k), width=p.width, height=p.height,
+                               bounds=bounds, samples_per_pixel=p.samples_per_pixel,
+                               seed=run.config.seed, supersample=p.supersample,
+                               colour_speed=p.colour_speed, brightness=p.brightness,
+                               gamma=p.gamma, filter_radius=p.filter_radius,
+                               smoothing=p.smoothing)
+        write_image(run.ws.preview_png(k), image)
+
+
+def compute_preview(run: "Pipeline") -> None:
+    config, ws = run.config, run.ws
+    started = time.time()
+    planned = read_path(ws.path_csv)
+    run.sequence                  # built before the workers fork, not once in each of them
+    # Loaded once here, before the workers fork, rather than once in each of them.
+    load_compiled_chaos_game()
+    splat.load()
+    boxes = np.empty((config.frames, 4))
+    for share, part in interleaved_map(_boxes, config.frames, run, planned):
+        boxes[share] = part
+    bounds = film_bounds(boxes, width=config.preview.width, height=config.preview.height)
+    interleaved_map(_render, config.frames, run, planned, bounds)
+    try:
+        encode_movie(ws.preview_dir, ws.preview_movie, fps=config.fps, crf=config.movie.crf,
+                     frames=config.frames)
+    except MovieError as exc:
+        raise StageFailed(str(exc)) from None
+    run.say(f"preview: {ws.preview_movie} ({config.frames} frames, {config.preview.width} x "
+            f"{config.preview.height}, {config.preview.samples_per_pixel:g} samples per "
+            f"pixel), {time.time() - started:.1f} s")

@@ -101,6 +101,7 @@ def _even_out(sequence: Sequence, segment: int, polyline: np.ndarray, arc: np.nd
         measured = np.maximum(mean_displacement(points), 1e-15)
         steps = np.diff(current) * planned / measured
         current = np.concatenate([[0.0], np.cumsum(steps)]) * (shape[-1] / steps.sum())
+        current[-1] = shape[-1]
     # The segment's length as its frames' changes add up (measured in the last round).
     return np.interp(position, stops, current), float(measured.sum())
 
@@ -168,6 +169,10 @@ def plan_film(sequence: Sequence, loci: list[Locus], *, frames: int, holds: list
                 # Shape length to (u, v) length; a stretch where nothing moves is crossed at
                 # once.
                 uv = along_polyline(r.polyline, np.interp(position, shape, arc))
+                # The ends exactly: a keyframe is its segment's (0, 0) or (1, 1), not a
+                # rounding away from it.
+                uv[position <= 0.0] = 0.0
+                uv[position >= shape[-1]] = 1.0
                 u[mine], v[mine] = uv[:, 0], uv[:, 1]
             lengths = measured or lengths
         ok = np.zeros(frames, dtype=bool)

@@ -33,7 +33,7 @@ MAKEFLAGS += -j$(JOBS)
 # Every goal but these works on one config and reads its generated include: the stage goals
 # (locus, path, points, scenes, frames, movie: one per stage of pipeline/stages/graph.py),
 # their rules, and the config's folder D and NAME.
-NO_CONFIG_GOALS := help setup tools test test-fast golden bench
+NO_CONFIG_GOALS := help setup tools test-tools test test-fast golden bench
 ifneq ($(filter-out $(NO_CONFIG_GOALS),$(MAKECMDGOALS)),)
 # Make names files by their paths, and its recipes hand them to a shell: a path with a space or
 # one of these characters would be misread (a `$` is even expanded before anything sees it), so
@@ -101,13 +101,23 @@ clean:
 
 ## test: run the test suite, golden frames included
 .PHONY: test
-test: $(SETUP) tools
+test: $(SETUP) tools test-tools
 	$(PY) -m pytest -q
 
 ## test-fast: the tests that need neither POV-Ray nor ffmpeg (under a minute)
 .PHONY: test-fast
 test-fast: $(SETUP)
 	$(PY) -m pytest -q -m "not slow"
+
+## test-tools: install Debian's chromium when missing (the report page's browser test)
+.PHONY: test-tools
+test-tools:
+	@if command -v chromium >/dev/null; then exit 0; fi; \
+	if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	    apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y chromium; \
+	else \
+	    echo "note: the report's browser test needs Chromium (sudo apt-get update && sudo apt-get install -y chromium); it is skipped until then" >&2; \
+	fi
 
 ## golden: re-render the golden-frame references (the only thing that rewrites them;
 ##   CASES="loop-shapes or loop-clouds" limits it to some cases, as pytest -k does)

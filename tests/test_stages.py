@@ -28,7 +28,7 @@ def test_every_stage_names_a_function_and_known_stages():
         assert set(s.after) <= set(names[:names.index(s.name)]), f"{s.name} runs before {s.after}"
         assert s.writes, f"{s.name} writes nothing"
     assert [s.name for s in upstream("scenes")] == ["correspondence", "locus", "path", "points"]
-    assert [s.name for s in downstream("points")] == ["scenes", "render", "movie"]
+    assert [s.name for s in downstream("points")] == ["scenes", "render", "movie", "report"]
 
 
 def test_every_config_key_a_stage_reads_exists():
@@ -90,7 +90,8 @@ def _keys(copy, out):
 
 @pytest.mark.parametrize("module, stale", [
     ("maths/pacing.py", {"path", "points", "scenes", "preview"}),
-    ("maths/path.py", {"correspondence", "locus", "path", "points", "scenes", "preview"}),
+    ("maths/path.py", {"correspondence", "locus", "path", "points", "scenes", "preview",
+                       "report"}),
     ("scene/spheres.py", {"scenes"}),
     ("tools/povray.py", {"render"}),
 ])

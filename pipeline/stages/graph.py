@@ -74,7 +74,7 @@ STAGES: tuple[Stage, ...] = (
           writes=("points/bounds.npz", "points/{frame}.ply")),
     Stage("scenes", "write per-frame POV-Ray scenes (scenes/frame_NNNN.pov)",
           run="pipeline.stages.scenes:compute_scenes", after=("points",),
-          config=("style", "scene", "camera", "seed"),
+          config=("style", "scene", "camera", "seed", "preview"),
           writes=("scenes/{frame}.pov",)),
     Stage("render", "render frames with POV-Ray (frames/frame_NNNN.png)",
           run="pipeline.tools.povray:render_frame", after=("scenes",),
@@ -86,9 +86,13 @@ STAGES: tuple[Stage, ...] = (
           run="pipeline.stages.movie:compute_movie", after=("render",),
           config=("fps", "movie", "frames"),
           writes=("{name}.mp4", "contact.png")),
+    Stage("report", "write the run's report page (report.html)",
+          run="pipeline.stages.report:compute_report", after=("movie",),
+          config=("description", "render.executor"),
+          writes=("report.html",), part_of="movie"),
     Stage("preview", "film the path with the density renderer, no POV-Ray (preview.mp4)",
           run="pipeline.stages.preview:compute_preview", after=("path",),
-          config=("preview", "seed", "fps", "movie.crf"),
+          config=("preview", "seed", "camera", "fps", "movie.crf"),
           writes=("preview/{frame}.png", "preview.mp4")),
 )
 

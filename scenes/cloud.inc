@@ -18,13 +18,20 @@
 // Nothing here is random (media jitter 0, no lights with jitter), so equal
 // input gives equal pixels.
 //
+// A 3-D cloud (Dimension 3) is seen from a little below, looking up
+// (CameraElevation), so that it stands above a hazy horizon, and its
+// self-shadowing is marched stronger (CloudShadow).  With an orbiting camera
+// (CameraOrbit, CameraAngle) the sun turns with the camera, so the lit flank
+// stays on the same side of the picture.
+//
 // Needs from the frame file: BoundsMin, BoundsMax, DensityMin, DensityMax,
-// DataFile.
+// DataFile; Dimension, CameraOrbit and CameraAngle are used if present.
 //
 // Options (declare before the include to override): CloudScattering (use real
 // scattering media instead, see below), CloudMargin (0.08),
 // CloudSamples (5), CloudOpacity, CloudShadow, CloudBase, CloudSun,
-// CloudSky, CloudSunDir, CloudEdgeLo, CloudEdgeHi (see "settings").
+// CloudSky, CloudSunDir, CloudEdgeLo, CloudEdgeHi (see "settings"),
+// CameraElevation (-7: a 3-D cloud's camera looks up 7 degrees).
 //
 // Recommended flags: +FN -D -GA +Q9 +A0.3 +AM1 +R2 -J +WT1 +L<scenes dir>
 
@@ -39,6 +46,9 @@ global_settings {
 }
 
 #ifndef (CloudMargin) #declare CloudMargin = 0.08; #end
+// A 3-D cloud (or an orbiting camera) is seen from a little below, looking
+// up, so that the cloud stands above the horizon (see "sky").
+#ifndef (CameraElevation) #declare CameraElevation = -7; #end
 IFS_Camera(CloudMargin)
 
 #ifndef (DensityMin) #declare DensityMin = IFS_Lo; #end
@@ -47,7 +57,12 @@ IFS_Camera(CloudMargin)
 // ------------------------------------------------------------ settings ---
 #ifndef (CloudSamples)  #declare CloudSamples = 5;  #end   // media samples per ray (method 3, one subdivision)
 #ifndef (CloudOpacity)  #declare CloudOpacity = 6;  #end   // optical depth across the thinnest side, full density
-#ifndef (CloudShadow)   #declare CloudShadow = 0.9; #end   // strength of the self-shadowing (1 = physical)
+// strength of the self-shadowing (1 = physical); a 3-D cloud's density is a
+// sparser fog of points than a 2-D cloud's swelled columns, so its shadows are
+// marched stronger to read as solid.
+#ifndef (CloudShadow)
+  #if (IFS_Solid) #declare CloudShadow = 3.5; #else #declare CloudShadow = 0.9; #end
+#end
 #ifndef (CloudBase)     #declare CloudBase = 0.7;   #end   // darkening of the underside by cloud above (0..1)
 #ifndef (CloudSun)      #declare CloudSun = 1.0;    #end   // sunlight brightness
 #ifndef (CloudSky)      #declare CloudSky = 1.0;    #end   // skylight brightness
@@ -56,12 +71,34 @@ IFS_Camera(CloudMargin)
 // and a touch behind the cloud, so the sunlit top and left flank are bright
 // and the side facing the camera shades down to a grey base.
 #ifndef (CloudSunDir) #declare CloudSunDir = <-0.85, 0.50, 0.10>; #end
-#declare Cl_SunDir = vnormalize(CloudSunDir);
+// The sun keeps its place relative to an orbiting camera (IFS_Turned), so the
+// lit flank always faces the same way on screen.
+#declare Cl_SunDir = vnormalize(IFS_Turned(CloudSunDir));
 
 #declare Cl_SunColor = <1.00, 0.77, 0.52> * 0.86 * CloudSun;        // warm
 #declare Cl_SkyColor = <0.30, 0.38, 0.56> * 0.60 * CloudSky;          // cool grey-blue
 
 // ----------------------------------------------------------------- sky ---
+#if (IFS_Solid)
+// A 3-D cloud, seen from below, stands above a hazy horizon: the sky as
+// below, then a far landscape under the horizon, fading into the haze
+// (directions only, so it costs nothing and looks the same at every turn).
+sky_sphere {
+  pigment {
+    function { min(max(0.5 + y * 1.3, 0), 1) }
+    color_map {
+      [0.000 rgb IFS_Lin(<0.20, 0.26, 0.22>)]
+      [0.380 rgb IFS_Lin(<0.30, 0.37, 0.33>)]
+      [0.470 rgb IFS_Lin(<0.45, 0.53, 0.53>)]
+      [0.496 rgb IFS_Lin(<0.62, 0.69, 0.74>)]
+      [0.500 rgb IFS_Lin(<0.70, 0.78, 0.88>)]
+      [0.620 rgb IFS_Lin(<0.52, 0.67, 0.87>)]
+      [0.800 rgb IFS_Lin(<0.32, 0.51, 0.81>)]
+      [1.000 rgb IFS_Lin(<0.20, 0.39, 0.74>)]
+    }
+  }
+}
+#else
 sky_sphere {
   pigment {
     // The camera sees about 15 degrees above and below the horizontal, so
@@ -76,6 +113,7 @@ sky_sphere {
     }
   }
 }
+#end
 
 // --------------------------------------------------------------- cloud ---
 #declare Cl_Size = DensityMax - DensityMin;

@@ -5,11 +5,29 @@
 // depends only on those numbers and on image_width / image_height, so the
 // framing never changes from frame to frame.
 //
+// 3-D and orbiting films.  A frame file may also declare Dimension (3 for a
+// 3-D attractor), CameraOrbit (the degrees the camera turns over the whole
+// film, declared only when not 0) and CameraAngle (this frame's turn); a
+// style may declare CameraElevation (degrees the camera is raised above the
+// horizontal, looking down at the centre; for a 3-D attractor or an orbiting
+// camera only).  The camera then stands
+// at IFS_CameraDistance from IFS_Center, turned by CameraAngle about the
+// vertical axis (y) through it, and the distance is the least that fits, with
+// the margin, every corner of a box that holds the bounds at every angle of
+// the orbit (the bounds' own box when the camera does not orbit).  A 2-D film
+// whose camera does not orbit is framed exactly as before.
+//
 // Provides:
 //   IFS_Center, IFS_Size, IFS_Extent     bounds centre, size, largest side
-//   IFS_Camera(Margin)                   camera on -z looking along +z
+//   IFS_Camera(Margin)                   camera on -z looking along +z (or turned
+//                                        and raised: see "3-D and orbiting films")
 //   IFS_CameraDistance(Margin)           distance camera -> bounds centre
 //   IFS_CameraLocation(Margin)           camera position
+//   IFS_Turned(V)                        V turned with the camera about the vertical
+//   IFS_Solid                            1 for a 3-D attractor (Dimension 3)
+//   IFS_Turning                          1 for a 3-D attractor or an orbiting camera
+//   IFS_Reach                            furthest horizontal distance of the bounds
+//                                        from the vertical axis through IFS_Center
 //   IFS_PixelSize(Margin)                world size of a pixel at the centre
 //   IFS_VisibleRadius(R, Margin, MinPx)  R, at least MinPx pixels
 //   IFS_HSV(H, S, V)                     hsv (H in 0..1) -> rgb
@@ -43,22 +61,109 @@
 // the perspective gentle while still giving 3-D attractors some depth.
 #ifndef (IFS_VFov) #declare IFS_VFov = 30; #end
 
+// A 3-D attractor or an orbiting camera: the framing below allows for depth
+// and turning.  A flat film with a fixed camera keeps the original framing.
+#ifdef (Dimension)
+  #declare IFS_Solid = (Dimension >= 3);
+#else
+  #declare IFS_Solid = 0;
+#end
+#ifdef (CameraOrbit)
+  #declare IFS_Turning = 1;
+#else
+  #declare IFS_Turning = IFS_Solid;
+#end
+#ifndef (CameraAngle) #declare CameraAngle = 0; #end
+
+// The camera's elevation (degrees; a style declares CameraElevation before it
+// places the camera), 0 unless the framing is turning.
+#macro IFS_Elevation()
+  #ifdef (CameraElevation)
+    #local E = CameraElevation * IFS_Turning;
+  #else
+    #local E = 0;
+  #end
+  (E)
+#end
+
+// The bounds' largest horizontal distance from the vertical axis through the
+// centre: half the box's horizontal diagonal, a radius that holds the
+// attractor at every angle of the camera's turn.
+#declare IFS_Reach = 0.5 * vlength(<IFS_Size.x, 0, IFS_Size.z>);
+
+// Half the sides of the box the camera must fit, about IFS_Center, in the
+// camera's turned frame: an orbiting camera fits the upright square prism of
+// half side IFS_Reach (it holds the bounds at every angle), a fixed one the
+// bounds themselves.
+#ifdef (CameraOrbit)
+  #declare IFS_FitHalf = <IFS_Reach, IFS_Size.y / 2, IFS_Reach>;
+#else
+  #declare IFS_FitHalf = IFS_Size / 2;
+#end
+
 // Distance from the camera to the bounds centre so that the whole bounds box
 // (its near face, which is the largest on screen) fits inside the image with
 // Margin (e.g. 0.08 = 8 %) left free on every side, for any aspect ratio.
+//
+// Turning: the least distance at which every corner Q (about the centre) of
+// the fitted box projects inside the image with the margin.  With the view
+// direction F, screen right R and up U of a camera raised by E degrees, a
+// corner lies at depth D + Q.F and needs |Q.R| <= Fill TanH (D + Q.F) and
+// |Q.U| <= Fill TanV (D + Q.F).  With E = 0 and the bounds' own box this is
+// the formula of a fixed camera.
 #macro IFS_CameraDistance(Margin)
   #local TanV = tan(radians(IFS_VFov / 2));
   #local TanH = TanV * IFS_Aspect;
   #local Fill = max(1 - 2 * Margin, 0.05);
-  #local DFront = max(IFS_Size.x / 2 / (Fill * TanH), IFS_Size.y / 2 / (Fill * TanV));
-  (DFront + IFS_Size.z / 2)
+  #if (IFS_Turning)
+    #local Up = radians(IFS_Elevation());
+    #local F = <0, -sin(Up), cos(Up)>;
+    #local U = <0, cos(Up), sin(Up)>;
+    #local D = 0;
+    #local I = 0;
+    #while (I < 8)
+      #local Q = IFS_FitHalf * <2 * mod(I, 2) - 1, 2 * mod(div(I, 2), 2) - 1, 2 * div(I, 4) - 1>;
+      #local D = max(D, abs(Q.x) / (Fill * TanH) - vdot(Q, F),
+                        abs(vdot(Q, U)) / (Fill * TanV) - vdot(Q, F));
+      #local I = I + 1;
+    #end
+  #else
+    #local DFront = max(IFS_Size.x / 2 / (Fill * TanH), IFS_Size.y / 2 / (Fill * TanV));
+    #local D = DFront + IFS_Size.z / 2;
+  #end
+  (D)
+#end
+
+// V turned with the camera about the vertical axis (for the lights, which
+// keep their place relative to the viewer, and a backdrop that stays behind
+// the attractor): unchanged when the camera does not orbit.
+#macro IFS_Turned(V)
+  #ifdef (CameraOrbit)
+    #local W = vrotate(V, -y * CameraAngle);
+  #else
+    #local W = V;
+  #end
+  (W)
 #end
 
 // Camera on the -z side of the bounds, looking along +z at the centre;
-// y is up and x is to the right (the IFS's own x, y).
+// y is up and x is to the right (the IFS's own x, y).  Turning: raised by
+// CameraElevation degrees and turned by CameraAngle about the vertical axis
+// (positive angles move the camera to its right, towards +x at first).
 #macro IFS_Camera(Margin)
   #local D = IFS_CameraDistance(Margin);
   #local HFov = 2 * degrees(atan(tan(radians(IFS_VFov / 2)) * IFS_Aspect));
+  #if (IFS_Turning)
+  camera {
+    perspective
+    location IFS_CameraLocation(Margin)
+    direction z
+    up y
+    right x * IFS_Aspect
+    angle HFov
+    look_at IFS_Center
+  }
+  #else
   camera {
     perspective
     location IFS_Center - z * D
@@ -68,6 +173,7 @@
     angle HFov
     look_at IFS_Center
   }
+  #end
 #end
 
 // World size of one pixel on the plane through the bounds centre, as seen by
@@ -88,7 +194,12 @@
 
 // Camera position of IFS_Camera (for placing lights relative to the viewer).
 #macro IFS_CameraLocation(Margin)
-  (IFS_Center - z * IFS_CameraDistance(Margin))
+  #if (IFS_Turning)
+    #local L = IFS_Center + IFS_Turned(vrotate(-z * IFS_CameraDistance(Margin), x * IFS_Elevation()));
+  #else
+    #local L = IFS_Center - z * IFS_CameraDistance(Margin);
+  #end
+  (L)
 #end
 
 // --------------------------------------------------------------- colours ---

@@ -5,7 +5,10 @@
 // light that casts a drop shadow and a cool shadowless fill light, in front
 // of a neutral slate wall that catches the shadow and carries a soft pool
 // of light (darker towards the corners).  Works for 2-D (z = 0) and 3-D
-// attractors alike.
+// attractors alike: a 3-D one is seen from a little above (CameraElevation)
+// and stands on a slate floor that catches its shadow too.  With an orbiting
+// camera (CameraOrbit, CameraAngle) the lights and the wall turn with the
+// camera, as on a turntable.
 //
 // Needs from the frame file: BoundsMin, BoundsMax, MapCount, PointRadius,
 // DataFile (the spheres data, which declares PieceSize and Piece);
@@ -17,7 +20,8 @@
 // PointsBackdrop (1 = wall, 0 = plain dark gradient), PointsShadow (1 hard,
 // the default; 2 soft; 0 none), PointsMinPixels (0.55: smallest sphere
 // radius in pixels, so thin rows of points never fall between pixel
-// centres).
+// centres), CameraElevation (12: degrees a 3-D attractor's camera looks
+// down).
 //
 // Recommended flags: +FN -D -GA +Q9 +A0.3 +AM1 +R2 -J +WT1 +L<scenes dir>
 
@@ -32,6 +36,9 @@ global_settings {
 }
 
 #ifndef (PointsMargin) #declare PointsMargin = 0.08; #end
+// A 3-D attractor (or an orbiting camera) is seen from a little above, so the
+// floor under it and the shadow on it show its depth.
+#ifndef (CameraElevation) #declare CameraElevation = 12; #end
 IFS_Camera(PointsMargin)
 
 #declare Pts_CamLoc = IFS_CameraLocation(PointsMargin);
@@ -54,9 +61,52 @@ sky_sphere {
       [1.00 rgb IFS_Lin(<0.205, 0.220, 0.260>)]
     }
   }
+  #ifdef (CameraOrbit) rotate -y * CameraAngle #end   // the glow stays behind the attractor
 }
 #else
 background { rgb IFS_Lin(<0.16, 0.17, 0.19>) }
+// The wall's pool of light, about the origin (scaled to the frame below).
+#declare Pts_WallPigment = pigment {
+  function { min(x * x + y * y, 1) }
+  color_map {
+    [0.00 rgb IFS_Lin(<0.47, 0.48, 0.51>)]
+    [0.35 rgb IFS_Lin(<0.40, 0.41, 0.44>)]
+    [0.70 rgb IFS_Lin(<0.30, 0.31, 0.34>)]
+    [1.00 rgb IFS_Lin(<0.22, 0.23, 0.25>)]
+  }
+}
+#if (IFS_Turning)
+// A 3-D attractor or an orbiting camera: the wall stands behind everything
+// the camera can see of the bounds at any turn and turns with the camera, so
+// it stays behind the attractor; a floor of the same slate under the bounds
+// catches the key light's shadow.
+#ifdef (CameraOrbit)
+  #declare Pts_WallBack = IFS_Reach + 0.05 * IFS_Extent;
+#else
+  #declare Pts_WallBack = IFS_Size.z / 2 + 0.05 * IFS_Extent;
+#end
+#declare Pts_Half = (Pts_WallBack + Pts_D) * tan(radians(IFS_VFov / 2));
+plane {
+  -z, -Pts_WallBack
+  pigment {
+    Pts_WallPigment
+    scale <1.15 * IFS_Aspect, 1.25, 1> * Pts_Half
+    translate <0, 0.20 * Pts_Half, 0>
+  }
+  finish { ambient 0.35 diffuse 0.65 specular 0 }
+  no_reflection
+  rotate -y * CameraAngle
+  translate IFS_Center
+}
+#if (IFS_Solid)
+plane {
+  y, IFS_Lo.y - 0.01 * IFS_Extent
+  pigment { rgb IFS_Lin(<0.40, 0.41, 0.44>) }
+  finish { ambient 0.30 diffuse 0.70 specular 0 }
+  no_reflection
+}
+#end
+#else
 // A slate wall a little behind the bounds, facing the camera, with a soft
 // pool of light around the attractor that darkens towards the corners.
 #if (Dimension = 2)
@@ -69,19 +119,14 @@ background { rgb IFS_Lin(<0.16, 0.17, 0.19>) }
 plane {
   -z, -Pts_WallZ
   pigment {
-    function { min(x * x + y * y, 1) }
-    color_map {
-      [0.00 rgb IFS_Lin(<0.47, 0.48, 0.51>)]
-      [0.35 rgb IFS_Lin(<0.40, 0.41, 0.44>)]
-      [0.70 rgb IFS_Lin(<0.30, 0.31, 0.34>)]
-      [1.00 rgb IFS_Lin(<0.22, 0.23, 0.25>)]
-    }
+    Pts_WallPigment
     scale <1.15 * IFS_Aspect, 1.25, 1> * Pts_Half
     translate <IFS_Center.x, IFS_Center.y + 0.20 * Pts_Half, 0>
   }
   finish { ambient 0.35 diffuse 0.65 specular 0 }
   no_reflection
 }
+#end
 #end
 
 // -------------------------------------------------------------- lights ---
@@ -95,7 +140,7 @@ plane {
 // frame near 1 s, which a 96-frame movie on two cores needs.
 #ifndef (PointsShadow) #declare PointsShadow = 1; #end
 light_source {
-  IFS_Center + Pts_D * Pts_KeyDir
+  IFS_Center + Pts_D * IFS_Turned(Pts_KeyDir)
   color rgb <1.00, 0.96, 0.90> * 1.25
   #if (PointsShadow = 0)
     shadowless
@@ -109,7 +154,7 @@ light_source {
 }
 // Fill: lower right, cooler and weaker, no shadows.
 light_source {
-  IFS_Center + Pts_D * <0.80, -0.25, -0.70>
+  IFS_Center + Pts_D * IFS_Turned(<0.80, -0.25, -0.70>)
   color rgb <0.70, 0.78, 0.95> * 0.35
   shadowless
 }

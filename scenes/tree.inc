@@ -6,16 +6,25 @@
 // fine dappled variation.  If no piece is a trunk, the pieces take an autumn
 // palette instead.  The tree stands on a meadow at BoundsMin.y, lit by a
 // warm sun that throws its shadow on the ground, under a blue sky.
+// A 3-D tree is seen from a little above (CameraElevation) so that the ground
+// and its shadow show its depth, and its crown takes less ambient light so
+// that the leaves in its own shadow are darker.  With an orbiting camera
+// (CameraOrbit, CameraAngle) the sun and the sky light turn with the camera,
+// so the tree is lit from the same side of the picture at every angle, while
+// the meadow stays put and slides past.
 //
 // Needs from the frame file: BoundsMin, BoundsMax, MapCount, MapRole,
-// PointRadius, DataFile (spheres data: PieceSize, Piece).
+// PointRadius, DataFile (spheres data: PieceSize, Piece); Dimension,
+// CameraOrbit and CameraAngle are used if present.
 // Nothing in this file is random (hard sun shadows, fixed procedural
 // patterns), so equal input gives equal pixels.
 //
 // Options (declare before the include to override): TreeMargin (0.08),
 // TreeMinPixels (0.6: smallest crown sphere radius in pixels),
 // TreeTrunkScale (2.5: trunk sphere radius / crown sphere radius),
-// TreeTrunkPixels (1.2: smallest trunk sphere radius in pixels).
+// TreeTrunkPixels (1.2: smallest trunk sphere radius in pixels),
+// TreeShade3D (0.55: a 3-D tree's share of the ambient light), CameraElevation
+// (8: degrees a 3-D tree's camera looks down).
 //
 // Recommended flags: +FN -D -GA +Q9 +A0.3 +AM1 +R2 -J +WT1 +L<scenes dir>
 
@@ -30,6 +39,9 @@ global_settings {
 }
 
 #ifndef (TreeMargin) #declare TreeMargin = 0.08; #end
+// A 3-D tree (or an orbiting camera) is seen from a little above, so the
+// ground and the shadow on it show the tree's depth.
+#ifndef (CameraElevation) #declare CameraElevation = 8; #end
 IFS_Camera(TreeMargin)
 
 #declare Tr_CamLoc = IFS_CameraLocation(TreeMargin);
@@ -57,14 +69,14 @@ sky_sphere {
 
 // The sun: parallel light, warm white, hard shadows (sun shadows are sharp).
 light_source {
-  IFS_Center + Tr_SunDir * 20 * Tr_D
+  IFS_Center + IFS_Turned(Tr_SunDir) * 20 * Tr_D
   color rgb <1.00, 0.93, 0.80> * 1.35
   parallel
   point_at IFS_Center
 }
 // Sky light: a weak, cool, shadowless fill from above and in front.
 light_source {
-  IFS_Center + <0.3, 1.0, -0.8> * 10 * Tr_D
+  IFS_Center + IFS_Turned(<0.3, 1.0, -0.8>) * 10 * Tr_D
   color rgb <0.55, 0.66, 0.85> * 0.30
   shadowless
 }
@@ -104,6 +116,7 @@ plane {
 #ifndef (TreeMinPixels)   #declare TreeMinPixels = 0.6; #end
 #ifndef (TreeTrunkScale)  #declare TreeTrunkScale = 2.5; #end    // trunk sphere radius / crown radius
 #ifndef (TreeTrunkPixels) #declare TreeTrunkPixels = 1.2; #end   // ... and at least this many pixels
+#ifndef (TreeShade3D)     #declare TreeShade3D = 0.55; #end      // a 3-D tree's share of the ambient light
 
 #declare Tr_Radius = IFS_VisibleRadius(PointRadius, TreeMargin, TreeMinPixels);
 
@@ -192,7 +205,13 @@ plane {
       }
       scale (0.02 + 0.01 * Role) * Tr_E
     }
+    #if (IFS_Solid)
+    // A 3-D crown: less ambient light, so the leaves its own shadow falls on
+    // are darker and its depth reads.
+    finish { ambient (0.10 + 0.12 * Role) * TreeShade3D diffuse 0.78 specular 0.05 + 0.03 * Role roughness 0.05 }
+    #else
     finish { ambient 0.10 + 0.12 * Role diffuse 0.78 specular 0.05 + 0.03 * Role roughness 0.05 }
+    #end
   }
 #end
 

@@ -11,6 +11,12 @@ __all__ = ["cloud_density", "df3_bytes", "density_shape", "DENSITY_LONG_AXIS"]
 # The df3 grid: cells along the longer side of the picture, and through the cloud's depth.
 DENSITY_LONG_AXIS = 128
 DENSITY_DEPTH = 32
+# A 3-D cloud's grid: cubic cells, this many along its longest side (depth included), and the
+# blur in cells.  Its points fill a volume rather than a picture, so the grid is coarser and
+# the blur wider than a 2-D cloud's: the draft's 60,000 points then give puffs without grain
+# (wider blurs lose the cauliflower edge), and a frame's df3 is about 0.7 MB.
+DENSITY_LONG_AXIS_3D = 96
+DENSITY_BLUR_3D = 1.6
 
 
 def cloud_density(records: np.ndarray, box: np.ndarray, dimension: int,
@@ -28,7 +34,7 @@ def cloud_density(records: np.ndarray, box: np.ndarray, dimension: int,
         hist, _ = np.histogramdd(
             np.stack([records["z"], records["y"], records["x"]], axis=1),
             bins=(nz, ny, nx), range=[(low[2], high[2]), (low[1], high[1]), (low[0], high[0])])
-        density = gaussian_filter(hist, 1.2)
+        density = gaussian_filter(hist, DENSITY_BLUR_3D)
         return _normalise(density)
     column = _normalise(gaussian_filter(_histogram2d(records, box, nx, ny), 1.75))
     z = np.linspace(-1.0, 1.0, nz)[:, None, None]
@@ -66,8 +72,13 @@ def df3_bytes(density: np.ndarray) -> bytes:
     return struct.pack(">HHH", nx, ny, nz) + np.ascontiguousarray(values).tobytes()
 
 
-def density_shape(box: np.ndarray) -> tuple[int, int, int]:
-    """(nz, ny, nx) for a box: DENSITY_LONG_AXIS cells along its longer side."""
-    width, height = box[1, 0] - box[0, 0], box[1, 1] - box[0, 1]
+def density_shape(box: np.ndarray, dimension: int = 2) -> tuple[int, int, int]:
+    """(nz, ny, nx) for a box: DENSITY_LONG_AXIS cells along its longer side in the picture
+    and DENSITY_DEPTH through a 2-D cloud's depth; a 3-D cloud's cells are cubes,
+    DENSITY_LONG_AXIS_3D along its longest side."""
+    width, height, depth = box[1] - box[0]
+    if dimension >= 3:
+        scale = DENSITY_LONG_AXIS_3D / max(width, height, depth)
+        return tuple(max(8, int(round(side * scale))) for side in (depth, height, width))
     scale = DENSITY_LONG_AXIS / max(width, height)
     return (DENSITY_DEPTH, max(8, int(round(height * scale))), max(8, int(round(width * scale))))

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["scene_bounds", "trunk_roles"]
+__all__ = ["scene_bounds", "trunk_roles", "camera_angle"]
 
 # A map whose smallest singular value is below this fraction of its largest is a trunk (bark).
 _TRUNK_THIN = 0.25
@@ -52,3 +52,17 @@ def trunk_roles(linear: np.ndarray) -> np.ndarray:
     sigma = np.linalg.svd(linear, compute_uv=False)
     thinness = sigma[:, -1] / np.maximum(sigma[:, 0], 1e-300)
     return np.clip((thinness - _TRUNK_THIN) / _TRUNK_THIN, 0.0, 1.0)
+
+
+def camera_angle(frame: int, frames: int, orbit: float) -> float:
+    """Degrees the camera has turned about the vertical axis at ``frame`` of ``frames``.
+
+    The turn grows evenly, ``orbit * frame / frames``: a film's last frame stops one step short
+    of ``orbit``, so a loop whose orbit is a multiple of 360 steps from its last frame back
+    into its first like any other.  The framing does not depend on it: the styles fit the
+    camera to a box that holds the bounds at every angle (``scenes/common.inc``).
+
+    >>> camera_angle(0, 96, 180.0), camera_angle(48, 96, 180.0)
+    (0.0, 90.0)
+    """
+    return float(orbit) * int(frame) / int(frames)

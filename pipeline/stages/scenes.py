@@ -1,5 +1,7 @@
 """The scenes stage: each frame's .pov (numbers and the style's #include) and its data file
-(a df3 density for clouds, unions of spheres otherwise), framed once for the whole movie."""
+(a df3 density for clouds, unions of spheres otherwise), framed once for the whole movie; with
+``camera.orbit`` each frame also declares how far the camera has turned (the styles keep the
+framing of the whole movie at every angle)."""
 
 from __future__ import annotations
 
@@ -40,7 +42,8 @@ def _scenes_of_frames(frames: np.ndarray, run: "Pipeline", frame: dict) -> None:
                         frame_box=frame["boxes"][k], seed=config.seed,
                         point_radius=frame["radius"], data_file=data.name,
                         density_box=frame["density_box"],
-                        scattering=config.scene.cloud_media == "scattering")
+                        scattering=config.scene.cloud_media == "scattering",
+                        orbit=config.camera.orbit)
         write_if_changed(ws.frame_pov(k), pov)
 
 
@@ -57,9 +60,12 @@ def compute_scenes(run: "Pipeline") -> None:
     if config.style == "cloud":
         margin = 0.08 * extent
         density_box = bounds.copy()
-        density_box[0, :2] -= margin
-        density_box[1, :2] += margin
-        shape = density_shape(density_box)
+        # Room for the blur around the points: across the picture, and through the depth of
+        # a 3-D cloud (a 2-D one's depth is the rounded thickness, already inside the box).
+        sides = 3 if config.dimension >= 3 else 2
+        density_box[0, :sides] -= margin
+        density_box[1, :sides] += margin
+        shape = density_shape(density_box, config.dimension)
     interleaved_map(_scenes_of_frames, config.frames, run, dict(
         roles=roles, bounds=bounds, boxes=boxes, radius=radius, density_box=density_box,
         shape=shape))

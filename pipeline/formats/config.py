@@ -19,7 +19,7 @@ A config ``configs/NAME.yaml``::
     frames: 96
     fps: 24
     seed: 1
-    style: cloud                     # cloud | tree | points
+    style: cloud                     # cloud | tree | points | density (flame-style, no POV-Ray)
     points: {count: 30000}
     locus: {resolution: 64, tolerance: 0.005}
     path: {mode: connected, ease: true, route: roomy, pacing: shape}
@@ -66,7 +66,7 @@ __all__ = [
     "check_setting",
 ]
 
-STYLES = ("cloud", "tree", "points")
+STYLES = ("cloud", "tree", "points", "density")
 SCHEDULER_ADDRESS = r"(tcp|tls|inproc|ucx)://\S+"
 
 Rule = Callable[[Any], "str | None"]
@@ -184,8 +184,10 @@ QUALITIES = ("draft", "final")
 # What `quality: final` (or `--quality final`, `make movie QUALITY=final`) sets wherever the
 # config does not set the key itself: full HD with antialiasing, points enough that a
 # full-size frame shows no grain, and motion blur.  Per style where styles differ.
-POINTS = {"draft": {"cloud": 60_000, "tree": 30_000, "points": 30_000},
-          "final": {"cloud": 600_000, "tree": 240_000, "points": 240_000}}
+POINTS = {"draft": {"cloud": 60_000, "tree": 30_000, "points": 30_000, "density": 5_000},
+          "final": {"cloud": 600_000, "tree": 240_000, "points": 240_000, "density": 5_000}}
+# The density style draws its own points, as many per pixel as preview.samples_per_pixel says
+# (the points stage's serve only the framing); the final film draws more.
 QUALITY_PRESETS: dict[str, dict[str, Any]] = {
     "draft": {},                      # the defaults: 480 x 270, no antialiasing, no blur
     "final": {
@@ -205,6 +207,8 @@ def _with_preset(doc: dict, quality: str) -> dict:
     # A style that is not one is reported by its own rule, after this.
     style = style if isinstance(style, str) and style in POINTS[quality] else "points"
     preset["points"] = {"count": POINTS[quality][style]}
+    if quality == "final" and style == "density":
+        preset["preview"] = {"samples_per_pixel": 200.0}
     merged = dict(doc)
     for key, values in preset.items():
         written = doc.get(key)

@@ -14,8 +14,10 @@ from .files import read_text_or_none, write_atomic
 __all__ = ["Workspace", "frame_name", "DATA_SUFFIX"]
 
 # The data file a style's scene reads beside its .pov: a df3 density for clouds, sphere unions
-# otherwise.
-DATA_SUFFIX = {"cloud": ".df3", "tree": ".spheres.inc", "points": ".spheres.inc"}
+# otherwise.  The density style has no POV-Ray scene: its one scene file is the frame's IFS,
+# framing and tone for the density renderer.
+DATA_SUFFIX = {"cloud": ".df3", "tree": ".spheres.inc", "points": ".spheres.inc",
+               "density": ".flame.json"}
 
 
 def frame_name(frame: int) -> str:
@@ -97,6 +99,10 @@ class Workspace:
 
     def frame_pov(self, frame: int) -> Path:
         return self.scenes_dir / f"{frame_name(frame)}.pov"
+
+    def frame_scene(self, frame: int, style: str) -> Path:
+        """The file a frame is rendered from: its .pov, or the density style's .flame.json."""
+        return self.frame_data(frame, style) if style == "density" else self.frame_pov(frame)
 
     def frame_data(self, frame: int, style: str) -> Path:
         return self.scenes_dir / f"{frame_name(frame)}{DATA_SUFFIX[style]}"

@@ -80,6 +80,8 @@ from ..maths.ifs import COMPILED_MIN_POINTS, IFS, chaos_game, load_compiled_chao
 
 __all__ = [
     "render_density",
+    "scene_document",
+    "render_scene_file",
     "accumulate_density",
     "tone_map",
     "piece_colours",
@@ -479,3 +481,40 @@ def _estimate_density(weighted: np.ndarray, hits: np.ndarray, s: int,
                                    truncate=3.0)
         out += part
     return out
+
+
+# --- the density style's scene file ------------------------------------------------------------
+
+def scene_document(ifs: IFS, *, bounds, seed: int, settings: dict,
+                   view: np.ndarray | None = None) -> dict:
+    """What a frame of ``style: density`` is rendered from (its scenes/frame_NNNN.flame.json):
+    the frame's maps and weights, the film's framing, the seed and the tone settings (the
+    config's ``preview`` section: samples_per_pixel, supersample, brightness, gamma,
+    colour_speed, filter_radius, smoothing).  The image size is the render stage's."""
+    return {"name": ifs.name, "linear": ifs.linear.tolist(),
+            "translation": ifs.translation.tolist(), "weights": ifs.weights.tolist(),
+            "bounds": [float(b) for b in bounds], "seed": int(seed),
+            "view": None if view is None else np.asarray(view).tolist(),
+            "tone": {key: settings[key] for key in _TONE_KEYS}}
+
+
+_TONE_KEYS = ("samples_per_pixel", "supersample", "brightness", "gamma", "colour_speed",
+              "filter_radius", "smoothing")
+
+
+def render_scene_file(document: dict, *, width: int, height: int) -> np.ndarray:
+    """The image of a :func:`scene_document` at ``width`` x ``height``."""
+    ifs = IFS(name=str(document["name"]), linear=np.asarray(document["linear"], dtype=float),
+              translation=np.asarray(document["translation"], dtype=float),
+              weights=np.asarray(document["weights"], dtype=float))
+    view = document.get("view")
+    tone = document["tone"]
+    return render_density(ifs, width=width, height=height, bounds=document["bounds"],
+                          seed=int(document["seed"]),
+                          view=None if view is None else np.asarray(view, dtype=float),
+                          samples_per_pixel=float(tone["samples_per_pixel"]),
+                          supersample=int(tone["supersample"]),
+                          brightness=float(tone["brightness"]), gamma=float(tone["gamma"]),
+                          colour_speed=float(tone["colour_speed"]),
+                          filter_radius=float(tone["filter_radius"]),
+                          smoothing=float(tone["smoothing"]))

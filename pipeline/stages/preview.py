@@ -21,6 +21,7 @@ from ..maths.ifs import load_compiled_chaos_game
 from ..maths.parallel import interleaved_map
 from ..scene.flame import film_bounds, picture_box, render_density
 from ..tools.ffmpeg import MovieError, encode_movie
+from .density_scenes import frame_view
 from .path import frame_ifs, frame_ifs_name
 
 if TYPE_CHECKING:
@@ -35,8 +36,8 @@ def _frame_ifs(run: "Pipeline", planned, k: int):
 
 
 def _boxes(frames: np.ndarray, run: "Pipeline", planned) -> np.ndarray:
-    return np.array([picture_box(_frame_ifs(run, planned, k), seed=run.config.seed)
-                     for k in frames])
+    return np.array([picture_box(_frame_ifs(run, planned, k), view=frame_view(run, k),
+                                 seed=run.config.seed) for k in frames])
 
 
 def _render(frames: np.ndarray, run: "Pipeline", planned, bounds: np.ndarray) -> None:
@@ -44,7 +45,8 @@ def _render(frames: np.ndarray, run: "Pipeline", planned, bounds: np.ndarray) ->
     for k in frames:
         image = render_density(_frame_ifs(run, planned, k), width=p.width, height=p.height,
                                bounds=bounds, samples_per_pixel=p.samples_per_pixel,
-                               seed=run.config.seed, supersample=p.supersample,
+                               seed=run.config.seed, view=frame_view(run, k),
+                               supersample=p.supersample,
                                colour_speed=p.colour_speed, brightness=p.brightness,
                                gamma=p.gamma, filter_radius=p.filter_radius,
                                smoothing=p.smoothing)

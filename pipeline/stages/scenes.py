@@ -48,6 +48,10 @@ def _scenes_of_frames(frames: np.ndarray, run: "Pipeline", frame: dict) -> None:
 
 
 def compute_scenes(run: "Pipeline") -> None:
+    if run.config.style == "density":
+        # No POV-Ray scene: each frame's IFS and framing for the density renderer.
+        from .density_scenes import compute_density_scenes
+        return compute_density_scenes(run)
     started = time.time()
     config = run.config
     boxes, roles = read_bounds(run.ws.bounds)

@@ -123,7 +123,7 @@ class FrameJob:
 def frame_job(ws: Workspace, frame: int, *, style: str, settings: dict, stage_digest: str,
               scenes_dir: Path) -> FrameJob:
     """The job for ``frame`` of the config whose outputs are in ``ws``."""
-    return FrameJob(frame=frame, pov=str(ws.frame_pov(frame)),
+    return FrameJob(frame=frame, pov=str(ws.frame_scene(frame, style)),
                     data=str(ws.frame_data(frame, style)), png=str(ws.frame_png(frame)),
                     log=str(ws.frame_log(frame)), stamp=str(ws.frame_stamp(frame)),
                     scenes_dir=str(scenes_dir), settings=dict(settings),
@@ -325,7 +325,36 @@ def render_frame(job: FrameJob, *, threads: int = 1, retries: int = 0,
             return "busy"
         if job.is_fresh(digest):    # rendered by another process while we waited
             return "skipped"
+        if pov.name.endswith(DENSITY_SCENE):
+            return _render_density_locked(job, digest)
         return _render_locked(job, digest, threads=threads, retries=retries, timeout=timeout)
+
+
+# The density style's scene file: rendered in this process by pipeline/scene/flame.py.
+DENSITY_SCENE = ".flame.json"
+
+
+def _render_density_locked(job: FrameJob, digest: str) -> str:
+    """A frame of the density style: the flame renderer, in this process (loaded on first
+    use: the POV-Ray styles' render-frame needs no third-party library)."""
+    import json
+    from ..scene.flame import render_scene_file
+    png, log = Path(job.png).resolve(), Path(job.log)
+    started, began = time.monotonic(), time.time()
+    try:
+        image = render_scene_file(json.loads(Path(job.pov).read_text()),
+                                  width=int(job.settings["width"]),
+                                  height=int(job.settings["height"]))
+    except (OSError, ValueError, KeyError) as exc:
+        raise RenderError(job.frame, Path(job.pov), f"density scene unreadable: {exc}") from None
+    from ..formats.images import write_image
+    write_image(png, image)
+    write_atomic(log, f"frame {job.frame} host {socket.gethostname()} attempt 1 seconds "
+                      f"{time.monotonic() - started:.2f} exit 0 started {began:.3f}\n"
+                      f"renderer: density (pipeline/scene/flame.py), in process "
+                      f"{os.getpid()}\n")
+    write_atomic(job.stamp, digest)
+    return "rendered"
 
 
 def _render_locked(job: FrameJob, digest: str, *, threads: int, retries: int,

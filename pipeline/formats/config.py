@@ -193,6 +193,7 @@ QUALITY_PRESETS: dict[str, dict[str, Any]] = {
     "final": {
         "render": {"width": 1920, "height": 1080, "antialias": 0.3},
         "motion_blur": {"samples": 8, "shutter": 0.5},
+        "scene": {"cloud_detail": 3.0},
     },
 }
 # The folder a final render goes to: OUTPUT/NAME-final/, so that switching presets never
@@ -264,6 +265,9 @@ class SceneSettings:
     # lit: single scattering of sun and sky written out as emitting media (fast);
     # scattering: POV-Ray scattering media with media shadows (about 4x slower).
     cloud_media: str = setting("lit", _choice("lit", "scattering"))
+    # Density cells across the picture, as a multiple of the draft's 128 along its longer
+    # side (pipeline/scene/density.py); the final preset's 3 shows the small puffs.
+    cloud_detail: float = setting(1.0, _real(0.25, 8.0))
 
 
 @dataclass(frozen=True)

@@ -72,13 +72,20 @@ def df3_bytes(density: np.ndarray) -> bytes:
     return struct.pack(">HHH", nx, ny, nz) + np.ascontiguousarray(values).tobytes()
 
 
-def density_shape(box: np.ndarray, dimension: int = 2) -> tuple[int, int, int]:
+def density_shape(box: np.ndarray, dimension: int = 2,
+                  detail: float = 1.0) -> tuple[int, int, int]:
     """(nz, ny, nx) for a box: DENSITY_LONG_AXIS cells along its longer side in the picture
     and DENSITY_DEPTH through a 2-D cloud's depth; a 3-D cloud's cells are cubes,
-    DENSITY_LONG_AXIS_3D along its longest side."""
+    DENSITY_LONG_AXIS_3D along its longest side.
+
+    ``detail`` (``scene.cloud_detail``) multiplies the cells across the picture (at most 2 in
+    3-D, whose cells grow as its cube): the blur stays the same number of cells, so it shrinks
+    and the small puffs on the large ones show; a final frame's ten times as many points keep
+    each cell as well filled as a draft's.
+    """
     width, height, depth = box[1] - box[0]
     if dimension >= 3:
-        scale = DENSITY_LONG_AXIS_3D / max(width, height, depth)
+        scale = DENSITY_LONG_AXIS_3D * min(detail, 2.0) / max(width, height, depth)
         return tuple(max(8, int(round(side * scale))) for side in (depth, height, width))
-    scale = DENSITY_LONG_AXIS / max(width, height)
+    scale = DENSITY_LONG_AXIS * detail / max(width, height)
     return (DENSITY_DEPTH, max(8, int(round(height * scale))), max(8, int(round(width * scale))))

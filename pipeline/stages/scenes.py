@@ -69,7 +69,7 @@ def compute_scenes(run: "Pipeline") -> None:
         sides = 3 if config.dimension >= 3 else 2
         density_box[0, :sides] -= margin
         density_box[1, :sides] += margin
-        shape = density_shape(density_box, config.dimension)
+        shape = density_shape(density_box, config.dimension, config.scene.cloud_detail)
     interleaved_map(_scenes_of_frames, config.frames, run, dict(
         roles=roles, bounds=bounds, boxes=boxes, radius=radius, density_box=density_box,
         shape=shape))

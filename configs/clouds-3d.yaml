@@ -13,4 +13,3 @@ seed: 13
 style: cloud
 locus: {resolution: 24}
 camera: {orbit: 360}
-render: {width: 480, height: 270}

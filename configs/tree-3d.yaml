@@ -11,4 +11,3 @@ seed: 4
 style: tree
 locus: {resolution: 24}
 camera: {orbit: 180}
-render: {width: 480, height: 270}

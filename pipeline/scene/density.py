@@ -78,14 +78,15 @@ def density_shape(box: np.ndarray, dimension: int = 2,
     and DENSITY_DEPTH through a 2-D cloud's depth; a 3-D cloud's cells are cubes,
     DENSITY_LONG_AXIS_3D along its longest side.
 
-    ``detail`` (``scene.cloud_detail``) multiplies the cells across the picture (at most 2 in
-    3-D, whose cells grow as its cube): the blur stays the same number of cells, so it shrinks
-    and the small puffs on the large ones show; a final frame's ten times as many points keep
-    each cell as well filled as a draft's.
+    ``detail`` (``scene.cloud_detail``) multiplies the cells across the picture of a 2-D cloud:
+    the blur stays the same number of cells, so it shrinks and the small puffs on the large
+    ones show; a final frame's ten times as many points keep each cell as well filled as a
+    draft's.  A 3-D cloud keeps its grid: its cells grow as the cube, and a finer one breaks
+    its puffs into grains (seen at 2, with 600,000 points).
     """
     width, height, depth = box[1] - box[0]
     if dimension >= 3:
-        scale = DENSITY_LONG_AXIS_3D * min(detail, 2.0) / max(width, height, depth)
+        scale = DENSITY_LONG_AXIS_3D / max(width, height, depth)
         return tuple(max(8, int(round(side * scale))) for side in (depth, height, width))
     scale = DENSITY_LONG_AXIS * detail / max(width, height)
     return (DENSITY_DEPTH, max(8, int(round(height * scale))), max(8, int(round(width * scale))))

@@ -78,10 +78,11 @@ def image_problem(path: str | Path, width: int, height: int) -> str | None:
     return None
 
 
-def write_image(path: str | Path, pixels: np.ndarray) -> None:
+def write_image(path: str | Path, pixels: np.ndarray, *, compression: int | None = None) -> None:
     """Write an (height, width, channels) array as an 8-bit image, atomically.
 
-    Floats are taken as [0, 1]; uint8 as they are.
+    Floats are taken as [0, 1]; uint8 as they are.  ``compression`` is zlib's level for a PNG
+    (OpenImageIO's default, 6, when None): a film's frames written by the hundred take 1.
     """
     pixels = np.ascontiguousarray(pixels)
     if pixels.dtype != np.uint8:
@@ -93,6 +94,8 @@ def write_image(path: str | Path, pixels: np.ndarray) -> None:
         if out is None:
             raise OSError(f"{path}: no image format for this file name (use .png)")
         spec = oiio.ImageSpec(width, height, channels, oiio.UINT8)
+        if compression is not None:
+            spec.attribute("png:compressionLevel", int(compression))
         ok = bool(out.open(str(temp), spec)) and bool(out.write_image(pixels))
         error = _errors(out) or ("" if ok else out.geterror())
         ok = bool(out.close()) and ok

@@ -18,6 +18,7 @@ from ..formats.path_csv import write_path
 from ..formats.workspace import frame_name
 from ..maths.film import plan_film
 from ..maths.ifs import IFS
+from ..maths.parallel import interleaved_map
 from ..maths.sequence import Sequence
 
 if TYPE_CHECKING:
@@ -44,6 +45,22 @@ def _width(value: float) -> str:
     return "inf" if math.isinf(value) else f"{value:.3f}"
 
 
+def _draw_loci(segments: np.ndarray, run: "Pipeline", loci, planned) -> None:
+    config, ws, sequence = run.config, run.ws, run.sequence
+    for k in segments:
+        a, b = sequence.segments[k]
+        mine = planned.segment == k
+        which = f", segment {k}" if ws.segments > 1 else ""
+        title = (f"Connectedness locus of {config.name}{which}: {sequence.keyframes[a].name} "
+                 f"-> {sequence.keyframes[b].name}")
+        # The segment's frames, and its end: the next keyframe's frame (in the next segment).
+        path_u, path_v = planned.u[mine], planned.v[mine]
+        if (path_u[-1], path_v[-1]) != (1.0, 1.0):
+            path_u, path_v = np.append(path_u, 1.0), np.append(path_v, 1.0)
+        write_image(ws.locus_png(k), locus_figure(loci[k], title=title, path_u=path_u,
+                                                  path_v=path_v))
+
+
 def compute_path(run: "Pipeline") -> None:
     config, ws, sequence = run.config, run.ws, run.sequence
     loci = [read_locus(ws.locus_npz(k)) for k in range(ws.segments)]
@@ -59,17 +76,9 @@ def compute_path(run: "Pipeline") -> None:
                         name=frame_ifs_name(config.name, k))
         write_if_changed(ws.frame_ifs(k), ifs_to_yaml(ifs))
     write_path(ws.path_csv, planned)
-    for k, ((a, b), locus) in enumerate(zip(sequence.segments, loci)):
-        mine = planned.segment == k
-        which = f", segment {k}" if ws.segments > 1 else ""
-        title = (f"Connectedness locus of {config.name}{which}: {sequence.keyframes[a].name} "
-                 f"-> {sequence.keyframes[b].name}")
-        # The segment's frames, and its end: the next keyframe's frame (in the next segment).
-        path_u, path_v = planned.u[mine], planned.v[mine]
-        if (path_u[-1], path_v[-1]) != (1.0, 1.0):
-            path_u, path_v = np.append(path_u, 1.0), np.append(path_v, 1.0)
-        write_image(ws.locus_png(k), locus_figure(locus, title=title, path_u=path_u,
-                                                  path_v=path_v))
+    # One figure per segment, a share per core (matplotlib loaded before the workers fork).
+    import matplotlib.figure  # noqa: F401
+    interleaved_map(_draw_loci, ws.segments, run, loci, planned)
     parts = [f"{r.frames} frames, bottleneck {_width(r.bottleneck)} of widest "
              f"{_width(r.widest)}, length {r.length:.2f} (shortest {r.shortest_length:.2f})"
              for r in film.reports]

@@ -50,7 +50,7 @@ def _render(frames: np.ndarray, run: "Pipeline", planned, bounds: np.ndarray) ->
                                colour_speed=p.colour_speed, brightness=p.brightness,
                                gamma=p.gamma, filter_radius=p.filter_radius,
                                smoothing=p.smoothing)
-        write_image(run.ws.preview_png(k), image)
+        write_image(run.ws.preview_png(k), image, compression=1)
 
 
 def compute_preview(run: "Pipeline") -> None:

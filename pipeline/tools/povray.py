@@ -348,7 +348,7 @@ def _render_density_locked(job: FrameJob, digest: str) -> str:
     except (OSError, ValueError, KeyError) as exc:
         raise RenderError(job.frame, Path(job.pov), f"density scene unreadable: {exc}") from None
     from ..formats.images import write_image
-    write_image(png, image)
+    write_image(png, image, compression=1)
     write_atomic(log, f"frame {job.frame} host {socket.gethostname()} attempt 1 seconds "
                       f"{time.monotonic() - started:.2f} exit 0 started {began:.3f}\n"
                       f"renderer: density (pipeline/scene/flame.py), in process "

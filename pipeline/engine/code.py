@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import ast
 import hashlib
+import json
+import os
 from functools import lru_cache
 from pathlib import Path
 
@@ -87,7 +89,56 @@ def code_closure(module: str) -> tuple[str, ...]:
 @lru_cache(maxsize=None)
 def code_digest(module: str) -> str:
     """A digest of the source of ``module`` and everything of this package it imports."""
+    cached = _cached_digests()
+    if module in cached:
+        return cached[module]
     h = hashlib.sha256()
     for name in code_closure(module):
         h.update(name.encode() + b"\0" + _module_file(name).read_bytes() + b"\0")
+    digest = h.hexdigest()[:20]
+    cached[module] = digest
+    _save_digests(cached)
+    return digest
+
+
+# Every stage command hashes the code of every stage (its key holds them all), which means
+# parsing the package's modules in each process.  The digests are kept beside Python's own
+# bytecode cache, valid while no source file of the package changed name, size or time.
+_CACHE = _PACKAGE_DIR / "__pycache__" / "code-digests.json"
+
+
+@lru_cache(maxsize=None)
+def _tree_stamp() -> str:
+    h = hashlib.sha256()
+    for path in sorted(_PACKAGE_DIR.rglob("*.py")):
+        stat = path.stat()
+        h.update(f"{path.relative_to(_PACKAGE_DIR)}\0{stat.st_size}\0{stat.st_mtime_ns}\0".encode())
     return h.hexdigest()[:20]
+
+
+_memo: dict[str, str] | None = None
+
+
+def _cached_digests() -> dict[str, str]:
+    global _memo
+    if _memo is None:
+        _memo = {}
+        try:
+            stored = json.loads(_CACHE.read_text())
+            if stored.get("tree") == _tree_stamp():
+                _memo = dict(stored["digests"])
+        except (OSError, ValueError, KeyError, TypeError, AttributeError):
+            pass
+    return _memo
+
+
+def _save_digests(digests: dict[str, str]) -> None:
+    # Best effort and atomic: a read-only checkout or a race only costs the next process the
+    # parse.
+    try:
+        _CACHE.parent.mkdir(exist_ok=True)
+        temp = _CACHE.with_name(f".{_CACHE.name}.{os.getpid()}")
+        temp.write_text(json.dumps({"tree": _tree_stamp(), "digests": digests}))
+        os.replace(temp, _CACHE)
+    except OSError:
+        pass

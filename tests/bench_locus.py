@@ -23,7 +23,6 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from pipeline.engine.runner import Pipeline
 from pipeline.formats.config import load_config
 from pipeline.maths.connectivity import connected_batch
 from pipeline.maths.sequence import build_sequence

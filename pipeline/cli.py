@@ -221,6 +221,10 @@ def _check(config) -> int:
           f"{config.locus.refine}")
     p = config.path
     print(f"  path      {p.mode}, route {p.route}, pacing {p.pacing}, ease {p.ease}")
+    blur = config.motion_blur
+    blurred = (f", motion blur {blur.samples} sub-frames over {blur.shutter:g}"
+               if blur.samples > 1 else "")
+    print(f"  quality   {config.quality}{blurred}, camera orbit {config.camera.orbit:g} degrees")
     return 0
 
 

@@ -43,6 +43,7 @@ def test_second_make_does_nothing_and_render_change_skips_upstream(tmp_path, con
     root = out / CASE
     movie = root / f"{CASE}.mp4"
     assert movie.is_file()
+    assert (root / "report.html").is_file()            # the report is part of `make movie`
     before = mtimes(root)
     again = make("movie", output=out, config=config)   # how fast: `make bench`
     assert "Nothing to be done" in again.stdout
@@ -124,3 +125,12 @@ def test_make_refuses_a_path_it_cannot_use_in_one_line(tmp_path, config, output)
     assert "python -m pipeline" in lines[0]                 # what to run instead
     assert not any(tmp_path.iterdir()) or set(p.name for p in tmp_path.iterdir()) == \
         {config.name}                                       # nothing was written
+
+
+def test_make_preview_films_without_povray_and_then_does_nothing(tmp_path, config):
+    out = tmp_path / "out"
+    make("preview", output=out, config=config)
+    root = out / CASE
+    assert (root / "preview.mp4").is_file() and not (root / "frames").exists()
+    again = make("preview", output=out, config=config)
+    assert "Nothing to be done" in again.stdout

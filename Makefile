@@ -104,7 +104,7 @@ clean:
 test: $(SETUP) tools test-tools
 	$(PY) -m pytest -q
 
-## test-fast: the tests that need neither POV-Ray nor ffmpeg (under a minute)
+## test-fast: the tests that need neither POV-Ray nor ffmpeg (about a minute)
 .PHONY: test-fast
 test-fast: $(SETUP)
 	$(PY) -m pytest -q -m "not slow"

@@ -125,13 +125,12 @@ def _build(spec: dict) -> tuple[IFS, int, int]:
         from pipeline.engine.runner import Pipeline
         from pipeline.formats.config import load_config
         from pipeline.formats.path_csv import read_path
-        from pipeline.stages.path import frame_ifs
         case, k = args
         config = load_config(REPO / "tests" / "configs" / f"{case}.yaml")
         with tempfile.TemporaryDirectory() as scratch:
             sequence = Pipeline(config, scratch, quiet=True).sequence
         path = read_path(REPO / "tests" / "golden" / case / "path.csv")
-        return (frame_ifs(sequence, 0, path.u[k], path.v[k], name=f"{case}-{k}"),
+        return (sequence.at(0, path.u[k], path.v[k], name=f"{case}-{k}"),
                 config.points.count,
                 config.seed)
     raise ValueError(kind)

@@ -58,16 +58,20 @@ def frame_maps(run, k):
     return ifs.linear, ifs.translation
 
 
-@pytest.fixture(scope="module")
-def sequence_run(tmp_path_factory):
-    """Three keyframes of 3, 4 and 2 maps, eased (the default)."""
-    folder = tmp_path_factory.mktemp("sequence")
-
+def writer(folder):
+    """The `write` fixture's function, for a module-wide folder."""
     def write(name, text):
         path = folder / name
         path.write_text(text)
         return path
-    config = film_config(write, "three", ["sierpinski", "tree", "heighway-dragon"])
+    return write
+
+
+@pytest.fixture(scope="module")
+def sequence_run(tmp_path_factory):
+    """Three keyframes of 3, 4 and 2 maps, eased (the default)."""
+    folder = tmp_path_factory.mktemp("sequence")
+    config = film_config(writer(folder), "three", ["sierpinski", "tree", "heighway-dragon"])
     return run_points(config, folder)
 
 
@@ -75,12 +79,7 @@ def sequence_run(tmp_path_factory):
 def loop_run(tmp_path_factory):
     """A loop through three keyframes with a hold."""
     folder = tmp_path_factory.mktemp("loop")
-
-    def write(name, text):
-        path = folder / name
-        path.write_text(text)
-        return path
-    config = film_config(write, "ring", ["cloud-cumulus",
+    config = film_config(writer(folder), "ring", ["cloud-cumulus",
                                          {"ifs": str(IFS / "cloud-stratus.yaml"), "hold": 3},
                                          "cloud-puffs"], loop=True, frames=40)
     return run_points(config, folder)

@@ -211,7 +211,7 @@ def test_one_morph_step_changes_the_picture_little():
     family = build_morph(start, end, correspondence=[0, 1, 2])
 
     def frame(t):
-        # As the path stage's frame_ifs: one set of weights for the whole film.
+        # As the path stage's planned_frame_ifs: one set of weights for the whole film.
         return dataclasses.replace(family.at(t, t), weights=family.weights(0.5))
     boxes = np.array([picture_box(frame(t)) for t in np.linspace(0, 1, 5)])
     options = {"bounds": film_bounds(boxes, width=WIDTH, height=HEIGHT), "samples_per_pixel": 1}

@@ -170,8 +170,8 @@ def choose_pairing(keyframes: list[IFS], history: np.ndarray, k: int, *, closing
     geometric_scored = next((s for s in scored if s.pairing == geometric), None)
     if geometric_scored is None:
         # Not reached by the search (something cheaper was connected everywhere): score it.
-        (_, ((w, s),)), = interleaved_map(_score, 1, keyframes, history, k, [geometric],
-                                          closing, tolerance, extra_turns, workers=1)
+        ((w, s),) = _score(np.arange(1), keyframes, history, k, [geometric], closing,
+                           tolerance, extra_turns)
         geometric_scored = ScoredPairing(pairing=geometric, cost=pairing_cost(cost, geometric),
                                          width=w, connected_share=s)
     return Choice(chosen=chosen, geometric=geometric_scored, scored=scored,

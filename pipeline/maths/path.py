@@ -172,6 +172,35 @@ def _chaikin(points: np.ndarray, rounds: int) -> np.ndarray:
     return points
 
 
+def _smoothest(connected: np.ndarray, pulled: np.ndarray, raw: np.ndarray, *,
+               route_connected: bool, frames: int, ease: bool,
+               test: Callable[[np.ndarray, np.ndarray], np.ndarray],
+               mask: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The smoothest corner-cut version of ``pulled`` whose ``frames`` resampled points all
+    pass ``test`` (else the one passing most; the raw grid route ``raw`` last, since its every
+    vertex tested connected): (polyline, points, verdicts).
+
+    A disconnected route is judged by how long it stays disconnected, not by how many frames
+    fail: frames are spaced by length, so a longer detour would hide a stretch among more.
+    With ``mask``, a smoothed version must also stay in those cells.
+    """
+    candidates = [_chaikin(pulled, rounds) for rounds in _SMOOTHING_ROUNDS] + [raw]
+    allowed = _bad_length(connected, pulled) + 1.0 / (max(connected.shape) - 1)
+    best = None
+    for polyline in candidates:
+        if not route_connected and _bad_length(connected, polyline) > allowed:
+            continue
+        if mask is not None and polyline is not raw and _bad_length(mask, polyline) > 0:
+            continue
+        uv = _resample(polyline, frames, ease)
+        ok = np.asarray(test(uv[:, 0], uv[:, 1]), dtype=bool)
+        if best is None or (route_connected and ok.sum() > best[2].sum()):
+            best = (polyline, uv, ok)
+        if ok.all() or not route_connected:
+            break
+    return best
+
+
 def _resample(points: np.ndarray, frames: int, ease: bool) -> np.ndarray:
     """``frames`` points evenly spaced along the polyline's length (eased at the ends)."""
     seg = np.hypot(*np.diff(points, axis=0).T)
@@ -212,22 +241,8 @@ def plan_path(locus: Locus, *, frames: int, mode: str = "connected", ease: bool 
     route_connected = bad_nodes == 0
     pulled = _pull_string(connected, points, connected.ravel()[
         route[:, 0] * connected.shape[1] + route[:, 1]])
-    # Smoothest first; the raw grid route last, since its every vertex tested connected.
-    candidates = [_chaikin(pulled, rounds) for rounds in _SMOOTHING_ROUNDS] + [points]
-    # A disconnected route is judged by how long it stays disconnected, not by how many frames
-    # fail: frames are spaced by length, so a longer detour would hide a stretch among more.
-    allowed = _bad_length(connected, pulled) + 1.0 / (max(connected.shape) - 1)
-    best = None
-    for polyline in candidates:
-        if not route_connected and _bad_length(connected, polyline) > allowed:
-            continue
-        uv = _resample(polyline, frames, ease)
-        ok = np.asarray(test(uv[:, 0], uv[:, 1]), dtype=bool)
-        if best is None or (route_connected and ok.sum() > best[1].sum()):
-            best = (uv, ok)
-        if ok.all() or not route_connected:
-            break
-    uv, ok = best
+    _, uv, ok = _smoothest(connected, pulled, points, route_connected=route_connected,
+                           frames=frames, ease=ease, test=test)
     if route_connected and not ok.all():
         # Frames that still fail sit where the region is thinner than the grid shows: move each
         # to the nearest grid node of the route, which the locus found connected.
@@ -395,21 +410,10 @@ def plan_route(locus: Locus, *, route: str = "roomy", mode: str = "connected",
             if polyline_length(roomy_pulled) <= MAX_DETOUR * shortest_length:
                 mask, threshold, nodes, pulled = allowed, level, roomy_nodes, roomy_pulled
                 break
-    candidates = [_chaikin(pulled, rounds) for rounds in _SMOOTHING_ROUNDS] + [nodes]
-    allowed_bad = _bad_length(connected, pulled) + 1.0 / (max(connected.shape) - 1)
-    chosen = None
-    for polyline in candidates:
-        if not route_connected and _bad_length(connected, polyline) > allowed_bad:
-            continue
-        if threshold > 0 and polyline is not nodes and _bad_length(mask, polyline) > 0:
-            continue
-        uv = _resample(polyline, frames, False)
-        ok = np.asarray(test(uv[:, 0], uv[:, 1]), dtype=bool)
-        if chosen is None or (route_connected and ok.sum() > chosen[1]):
-            chosen = (polyline, int(ok.sum()))
-        if ok.all() or not route_connected:
-            break
-    return Route(polyline=chosen[0], nodes=nodes, route_connected=route_connected,
+    polyline, _, _ = _smoothest(connected, pulled, nodes, route_connected=route_connected,
+                                frames=frames, ease=False, test=test,
+                                mask=mask if threshold > 0 else None)
+    return Route(polyline=polyline, nodes=nodes, route_connected=route_connected,
                  ends_connected=ends_ok, widest=widest, shortest_length=shortest_length,
                  threshold=threshold)
 

@@ -79,13 +79,6 @@ def extend_chain(history: np.ndarray, pairing: Pairing) -> np.ndarray:
     return np.vstack([history[:, positions], targets[None]])
 
 
-def _surjection_pairs(larger: int, smaller: int, onto: tuple[int, ...],
-                      positions_larger: bool) -> Pairing:
-    if positions_larger:
-        return sorted((i, onto[i]) for i in range(larger))
-    return sorted((onto[j], j) for j in range(larger))
-
-
 def geometric_pairing(current: IFS, target: IFS) -> Pairing:
     """The pairing of least geometric cost (`map_cost`): a rectangular assignment of
     min(p, n) distinct pairs, then each position or map left over paired with its cheapest
@@ -110,11 +103,7 @@ def explicit_pairing(current: IFS, target: IFS, history_row: np.ndarray,
     The first position holding map a follows it; maps of K_{k+1} that nothing reaches take the
     cheapest position (a copy), as `match_maps` pads; the other copies of a follow a.
     """
-    pairs: Pairing = []
-    seen: set[int] = set()
-    for i, a in enumerate(history_row.tolist()):
-        pairs.append((i, int(correspondence[a])))
-        seen.add(a)
+    pairs: Pairing = [(i, int(correspondence[a])) for i, a in enumerate(history_row.tolist())]
     reached = {j for _, j in pairs}
     missing = [j for j in range(target.n_maps) if j not in reached]
     if missing:
@@ -130,7 +119,9 @@ def all_pairings(p: int, n: int) -> list[Pairing]:
     found = []
     for onto in itertools.product(range(smaller), repeat=larger):
         if len(set(onto)) == smaller:
-            found.append(_surjection_pairs(larger, smaller, onto, p >= n))
+            # onto[x] is the partner on the smaller side of item x of the larger side.
+            found.append(sorted((x, onto[x]) if p >= n else (onto[x], x)
+                                for x in range(larger)))
     return found
 
 

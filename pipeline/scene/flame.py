@@ -81,6 +81,7 @@ from ..maths.ifs import COMPILED_MIN_POINTS, IFS, chaos_game, load_compiled_chao
 __all__ = [
     "render_density",
     "scene_document",
+    "TONE_KEYS",
     "render_scene_file",
     "accumulate_density",
     "tone_map",
@@ -495,11 +496,12 @@ def scene_document(ifs: IFS, *, bounds, seed: int, settings: dict,
             "translation": ifs.translation.tolist(), "weights": ifs.weights.tolist(),
             "bounds": [float(b) for b in bounds], "seed": int(seed),
             "view": None if view is None else np.asarray(view).tolist(),
-            "tone": {key: settings[key] for key in _TONE_KEYS}}
+            "tone": {key: settings[key] for key in TONE_KEYS}}
 
 
-_TONE_KEYS = ("samples_per_pixel", "supersample", "brightness", "gamma", "colour_speed",
-              "filter_radius", "smoothing")
+# render_density's keywords that a config's `preview` section sets.
+TONE_KEYS = ("samples_per_pixel", "supersample", "brightness", "gamma", "colour_speed",
+             "filter_radius", "smoothing")
 
 
 def render_scene_file(document: dict, *, width: int, height: int) -> np.ndarray:

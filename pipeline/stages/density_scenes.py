@@ -13,13 +13,14 @@ import numpy as np
 from ..formats.files import write_if_changed
 from ..formats.path_csv import read_path
 from ..maths.parallel import interleaved_map
-from ..scene.flame import film_bounds, picture_box, scene_document, view_rotation
-from .path import frame_ifs, frame_ifs_name
+from ..scene.flame import (TONE_KEYS, film_bounds, picture_box, scene_document,
+                           view_rotation)
+from .path import planned_frame_ifs
 
 if TYPE_CHECKING:
     from ..engine.runner import Pipeline
 
-__all__ = ["compute_density_scenes", "frame_view"]
+__all__ = ["compute_density_scenes", "frame_view", "film_picture_bounds", "tone"]
 
 
 def frame_view(run: "Pipeline", k: int) -> np.ndarray | None:
@@ -31,23 +32,32 @@ def frame_view(run: "Pipeline", k: int) -> np.ndarray | None:
     return view_rotation(azimuth=-orbit * k / run.config.frames)
 
 
-def _frame(run: "Pipeline", planned, k: int):
-    return frame_ifs(run.sequence, int(planned.segment[k]), planned.u[k], planned.v[k],
-                     name=frame_ifs_name(run.config.name, k))
+def tone(run: "Pipeline") -> dict:
+    """The density renderer's tone settings, from the config's ``preview`` section."""
+    return {key: getattr(run.config.preview, key) for key in TONE_KEYS}
 
 
 def _boxes(frames: np.ndarray, run: "Pipeline", planned) -> np.ndarray:
-    return np.array([picture_box(_frame(run, planned, k), view=frame_view(run, k),
+    return np.array([picture_box(planned_frame_ifs(run, planned, k), view=frame_view(run, k),
                                  seed=run.config.seed) for k in frames])
 
 
+def film_picture_bounds(run: "Pipeline", planned, *, width: int, height: int) -> np.ndarray:
+    """One framing for the whole film: every frame's picture box (through its view), a share
+    per core, joined at the image's aspect ratio."""
+    run.sequence                 # built before the workers fork, not once in each of them
+    boxes = np.empty((run.config.frames, 4))
+    for share, part in interleaved_map(_boxes, run.config.frames, run, planned):
+        boxes[share] = part
+    return film_bounds(boxes, width=width, height=height)
+
+
 def _write(frames: np.ndarray, run: "Pipeline", planned, bounds: np.ndarray) -> None:
-    settings = {key: getattr(run.config.preview, key) for key in (
-        "samples_per_pixel", "supersample", "brightness", "gamma", "colour_speed",
-        "filter_radius", "smoothing")}
+    settings = tone(run)
     for k in frames:
-        document = scene_document(_frame(run, planned, k), bounds=bounds, seed=run.config.seed,
-                                  settings=settings, view=frame_view(run, k))
+        document = scene_document(planned_frame_ifs(run, planned, k), bounds=bounds,
+                                  seed=run.config.seed, settings=settings,
+                                  view=frame_view(run, k))
         write_if_changed(run.ws.frame_data(k, "density"), json.dumps(document) + "\n")
 
 
@@ -55,10 +65,7 @@ def compute_density_scenes(run: "Pipeline") -> None:
     config = run.config
     started = time.time()
     planned = read_path(run.ws.path_csv)
-    run.sequence                 # built before the workers fork, not once in each of them
-    boxes = np.empty((config.frames, 4))
-    for share, part in interleaved_map(_boxes, config.frames, run, planned):
-        boxes[share] = part
-    bounds = film_bounds(boxes, width=config.render.width, height=config.render.height)
+    bounds = film_picture_bounds(run, planned, width=config.render.width,
+                                 height=config.render.height)
     interleaved_map(_write, config.frames, run, planned, bounds)
     run.say(f"scenes: {config.frames} frames (density), {time.time() - started:.1f} s")

@@ -19,26 +19,24 @@ from ..formats.workspace import frame_name
 from ..maths.film import plan_film
 from ..maths.ifs import IFS
 from ..maths.parallel import interleaved_map
-from ..maths.sequence import Sequence
+from ..maths.path import PlannedPath
 
 if TYPE_CHECKING:
     from ..engine.runner import Pipeline
 
-__all__ = ["compute_path", "frame_ifs", "frame_ifs_name"]
-
-
-def frame_ifs(sequence: Sequence, segment: int, u: float, v: float, *, name: str) -> IFS:
-    """A frame's IFS, T_segment(u, v), with the chaos-game weights every frame is drawn with.
-
-    One set of weights serves the whole film: every frame replays the same random draws, and
-    weights that changed from frame to frame would send a few points to another map each
-    frame, where they would sparkle.  Weights shape only the density, not the shape.
-    """
-    return sequence.at(segment, u, v, name=name)
+__all__ = ["compute_path", "planned_frame_ifs", "frame_ifs_name"]
 
 
 def frame_ifs_name(config_name: str, frame: int) -> str:
     return f"{config_name}-{frame_name(frame).replace('_', '-')}"
+
+
+def planned_frame_ifs(run: "Pipeline", planned: PlannedPath, k: int) -> IFS:
+    """Frame k's IFS: T_segment(u, v) at its place in ``planned``, with the film's one set of
+    chaos-game weights (`Sequence.at`: weights that changed from frame to frame would send a
+    few points to another map each frame, where they would sparkle)."""
+    return run.sequence.at(int(planned.segment[k]), planned.u[k], planned.v[k],
+                           name=frame_ifs_name(run.config.name, k))
 
 
 def _width(value: float) -> str:
@@ -72,9 +70,7 @@ def compute_path(run: "Pipeline") -> None:
     for message in film.messages:
         run.warn(f"{config.file}: {message}")
     for k in range(config.frames):
-        ifs = frame_ifs(sequence, int(planned.segment[k]), planned.u[k], planned.v[k],
-                        name=frame_ifs_name(config.name, k))
-        write_if_changed(ws.frame_ifs(k), ifs_to_yaml(ifs))
+        write_if_changed(ws.frame_ifs(k), ifs_to_yaml(planned_frame_ifs(run, planned, k)))
     write_path(ws.path_csv, planned)
     # One figure per segment, a share per core (matplotlib loaded before the workers fork).
     import matplotlib.figure  # noqa: F401

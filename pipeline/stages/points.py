@@ -16,7 +16,7 @@ from ..maths.parallel import interleaved_map
 from ..maths.path import PlannedPath
 from ..maths.shutter import positions_at, subframe_times
 from ..scene.framing import trunk_roles
-from .path import frame_ifs, frame_ifs_name
+from .path import frame_ifs_name, planned_frame_ifs
 
 if TYPE_CHECKING:
     from ..engine.runner import Pipeline
@@ -44,8 +44,7 @@ def _points_of_frames(frames: np.ndarray, run: "Pipeline", planned: PlannedPath)
     boxes = np.empty((len(frames), 2, 3))
     roles = np.empty((len(frames), sequence.n_maps))
     for i, k in enumerate(frames):
-        ifs = frame_ifs(sequence, int(planned.segment[k]), planned.u[k], planned.v[k],
-                        name=frame_ifs_name(config.name, k))
+        ifs = planned_frame_ifs(run, planned, k)
         if config.motion_blur.samples == 1:
             records = frame_points(ifs, config.points.count, seed=config.seed)
         else:
@@ -70,8 +69,8 @@ def _blurred_points(run: "Pipeline", planned: PlannedPath, k: int) -> np.ndarray
                                  planned.segment, planned.u, planned.v, loop=config.loop)
     count = config.points.count
     shares = [count // blur.samples + (i < count % blur.samples) for i in range(blur.samples)]
-    parts = [frame_points(frame_ifs(run.sequence, int(segment[i]), u[i], v[i],
-                                    name=f"{frame_ifs_name(config.name, k)}-{i}"),
+    parts = [frame_points(run.sequence.at(int(segment[i]), u[i], v[i],
+                                          name=f"{frame_ifs_name(config.name, k)}-{i}"),
                           shares[i], seed=[config.seed, i])
              for i in range(blur.samples) if shares[i]]
     return np.concatenate(parts)

@@ -19,10 +19,10 @@ from ..formats.path_csv import read_path
 from ..maths import splat
 from ..maths.ifs import load_compiled_chaos_game
 from ..maths.parallel import interleaved_map
-from ..scene.flame import film_bounds, picture_box, render_density
+from ..scene.flame import render_density
 from ..tools.ffmpeg import MovieError, encode_movie
-from .density_scenes import frame_view
-from .path import frame_ifs, frame_ifs_name
+from .density_scenes import film_picture_bounds, frame_view, tone
+from .path import planned_frame_ifs
 
 if TYPE_CHECKING:
     from ..engine.runner import Pipeline
@@ -30,26 +30,12 @@ if TYPE_CHECKING:
 __all__ = ["compute_preview"]
 
 
-def _frame_ifs(run: "Pipeline", planned, k: int):
-    return frame_ifs(run.sequence, int(planned.segment[k]), planned.u[k], planned.v[k],
-                     name=frame_ifs_name(run.config.name, k))
-
-
-def _boxes(frames: np.ndarray, run: "Pipeline", planned) -> np.ndarray:
-    return np.array([picture_box(_frame_ifs(run, planned, k), view=frame_view(run, k),
-                                 seed=run.config.seed) for k in frames])
-
-
 def _render(frames: np.ndarray, run: "Pipeline", planned, bounds: np.ndarray) -> None:
-    p = run.config.preview
+    p, settings = run.config.preview, tone(run)
     for k in frames:
-        image = render_density(_frame_ifs(run, planned, k), width=p.width, height=p.height,
-                               bounds=bounds, samples_per_pixel=p.samples_per_pixel,
-                               seed=run.config.seed, view=frame_view(run, k),
-                               supersample=p.supersample,
-                               colour_speed=p.colour_speed, brightness=p.brightness,
-                               gamma=p.gamma, filter_radius=p.filter_radius,
-                               smoothing=p.smoothing)
+        image = render_density(planned_frame_ifs(run, planned, k), width=p.width,
+                               height=p.height, bounds=bounds, seed=run.config.seed,
+                               view=frame_view(run, k), **settings)
         write_image(run.ws.preview_png(k), image, compression=1)
 
 
@@ -57,14 +43,11 @@ def compute_preview(run: "Pipeline") -> None:
     config, ws = run.config, run.ws
     started = time.time()
     planned = read_path(ws.path_csv)
-    run.sequence                  # built before the workers fork, not once in each of them
     # Loaded once here, before the workers fork, rather than once in each of them.
     load_compiled_chaos_game()
     splat.load()
-    boxes = np.empty((config.frames, 4))
-    for share, part in interleaved_map(_boxes, config.frames, run, planned):
-        boxes[share] = part
-    bounds = film_bounds(boxes, width=config.preview.width, height=config.preview.height)
+    bounds = film_picture_bounds(run, planned, width=config.preview.width,
+                                 height=config.preview.height)
     interleaved_map(_render, config.frames, run, planned, bounds)
     try:
         encode_movie(ws.preview_dir, ws.preview_movie, fps=config.fps, crf=config.movie.crf,

@@ -65,7 +65,7 @@ def test_the_maths_imports_no_io(module):
     assert not third_party_imports(module) & NOT_IN_MATHS, module
     assert third_party_imports(module) <= {"numpy", "scipy", "numba", "dataclasses", "typing",
                                            "itertools", "math", "multiprocessing", "os",
-                                           "concurrent"}
+                                           "concurrent", "importlib"}
 
 
 def test_fast_paths_load_no_third_party_library():

@@ -83,7 +83,7 @@ def geometric_pairing(current: IFS, target: IFS) -> Pairing:
     """The pairing of least geometric cost (`map_cost`): a rectangular assignment of
     min(p, n) distinct pairs, then each position or map left over paired with its cheapest
     partner.  Between two keyframes it is `match_maps`' choice."""
-    from scipy.optimize import linear_sum_assignment  # heavy import, needed only here
+    from .assignment import linear_sum_assignment
     cost = map_cost(current, target)
     rows, cols = linear_sum_assignment(cost)
     pairs = list(zip(rows.tolist(), cols.tolist()))

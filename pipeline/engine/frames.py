@@ -10,10 +10,12 @@ from __future__ import annotations
 
 import argparse
 import os
+import queue
 import sys
-from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
+import threading
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
-from typing import Iterable
+from typing import Callable, Iterable
 
 from ..formats.checkout import SCENES_DIR
 from ..formats.workspace import Workspace
@@ -37,8 +39,17 @@ def default_workers(cores: int, threads: int) -> int:
 
 
 def render_local(jobs: Iterable[FrameJob], *, workers: int, threads: int, retries: int,
-                 timeout: float, progress: bool = True) -> tuple[int, list[RenderError]]:
+                 timeout: float, progress: bool = True,
+                 total: int | None = None,
+                 on_rendered: Callable[[FrameJob], None] | None = None
+                 ) -> tuple[int, list[RenderError]]:
     """Render frames here, ``workers`` POV-Ray processes of ``threads`` threads at a time.
+
+    ``jobs`` may be a list or an iterator that yields each frame when its scene is written
+    (the movie renders while the scenes are still being written): a feeder thread takes them
+    as they come, so POV-Ray starts on the first scene rather than after the last.  ``total``
+    is how many the iterator will yield (for the progress bar).  ``on_rendered(job)`` is
+    called for each frame rendered (and checked whole).
 
     Every frame is attempted even when others fail; returns (frames rendered, errors).
     Threads, not processes: each one only waits for its POV-Ray.
@@ -46,41 +57,75 @@ def render_local(jobs: Iterable[FrameJob], *, workers: int, threads: int, retrie
     A frame that another process is rendering (it holds the frame's lock) is put back at the
     end of the queue, to be waited for only when nothing else is left, so no worker sits
     waiting while there is work.  Ctrl-C or SIGTERM stops at once: queued frames are dropped,
-    running POV-Rays are killed, nothing is retried (any other exception drops the queue too).
+    running POV-Rays are killed, nothing is retried (any other exception, from a job's source
+    too, drops the queue as well).
     """
-    pending = [job for job in jobs if not job.is_fresh()]
+    if isinstance(jobs, (list, tuple)):
+        jobs = [job for job in jobs if not job.is_fresh()]
+        if not jobs:
+            return 0, []
+        total, checked = len(jobs), True
+    else:
+        checked = False     # each job's freshness is known once its scene is written
     errors: list[RenderError] = []
-    if not pending:
-        return 0, errors
     rendered = 0
-    meter = _progress(len(pending)) if progress else None
+    meter = _progress(total) if progress and total else None
     stopped_here = False
+    # One queue of events for the loop below: jobs from the feeder, finished renders, the
+    # feeder's end or its error.  The loop only ever waits on this queue.
+    events: queue.Queue = queue.Queue()
+
+    def feed() -> None:
+        try:
+            for job in jobs:
+                events.put(("job", job) if checked or not job.is_fresh() else ("fresh", job))
+        except BaseException as exc:            # the scenes failed: stop, say why
+            events.put(("error", exc))
+        else:
+            events.put(("end", None))
+
     try:
         with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
-            def submit(job: FrameJob, blocking: bool) -> Future:
-                return pool.submit(render_frame, job, threads=threads, retries=retries,
-                                   timeout=timeout, blocking=blocking)
+            running: dict[Future, FrameJob] = {}
 
-            futures = {submit(job, False): job for job in pending}
+            def submit(job: FrameJob, blocking: bool) -> None:
+                future = pool.submit(render_frame, job, threads=threads, retries=retries,
+                                     timeout=timeout, blocking=blocking)
+                running[future] = job
+                future.add_done_callback(lambda f: events.put(("done", f)))
+
+            threading.Thread(target=feed, name="frame-feeder", daemon=True).start()
+            fed = False
             try:
-                while futures:
-                    done, _ = wait(futures, return_when=FIRST_COMPLETED)
-                    for future in done:
-                        job = futures.pop(future)
+                while not fed or running:
+                    kind, item = events.get()
+                    if kind == "job":
+                        submit(item, False)
+                    elif kind == "fresh":
+                        if meter is not None:
+                            meter.update(1)
+                    elif kind == "end":
+                        fed = True
+                    elif kind == "error":
+                        raise item
+                    else:
+                        job = running.pop(item)
                         try:
-                            status = future.result()
+                            status = item.result()
                         except RenderError as exc:
                             errors.append(exc)
                             status = "failed"
                         if status == "busy":        # another process renders it: wait last
-                            futures[submit(job, True)] = job
+                            submit(job, True)
                             continue
                         if status == "rendered":
                             rendered += 1
+                            if on_rendered is not None:
+                                on_rendered(job)
                         if meter is not None:
                             meter.update(1)
             except BaseException as exc:
-                for future in futures:
+                for future in running:
                     future.cancel()
                 if isinstance(exc, KeyboardInterrupt) and stop_requested() is None:
                     # Not through the command line's handlers (a library caller's Ctrl-C):

@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import importlib
 import json
+import os
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Any, Callable
@@ -32,9 +34,10 @@ from .keys import digest, is_fresh, key_documents, locked, write_key_files
 __all__ = ["Pipeline", "stage_function"]
 
 
-def stage_function(s: Stage) -> Callable[..., Any]:
-    """The function the table names for ``s`` ('module:function'), imported on first use."""
-    module, _, name = s.run.partition(":")
+def stage_function(s: Stage, what: str = "run") -> Callable[..., Any]:
+    """The function the table names for ``s`` ('module:function'; ``what`` 'stream' for its
+    frame-by-frame generator), imported on first use."""
+    module, _, name = getattr(s, what).partition(":")
     return getattr(importlib.import_module(module), name)
 
 
@@ -49,6 +52,23 @@ class Pipeline:
         self.quiet = quiet
         self._sequence: Sequence | None = None
         self._keys_written = False
+        # Work a stage left running beside the stages after it (`in_background`), by stage:
+        # the stage counts as done in this process, and is stamped once the work has ended.
+        self._started_here: list[threading.Thread] = []
+        self._pending: dict[str, tuple[list[threading.Thread], str]] = {}
+        self._current: str | None = None       # the stage whose function is running
+        self._background_errors: list[BaseException] = []
+        self._depth = 0
+        self._goal: str | None = None          # what the outermost update was asked for
+        # Frames this process rendered and checked whole: {png path: (mtime_ns, size)}.
+        self.verified_frames: dict[str, tuple[int, int]] = {}
+
+    def __getstate__(self) -> dict:
+        # The stages' worker processes get a copy of this pipeline, without the threads of
+        # the background work (which stays this process's to wait for).
+        state = dict(self.__dict__)
+        state.update(_started_here=[], _pending={}, _background_errors=[])
+        return state
 
     # --- what the stage functions use ------------------------------------------------------
     def say(self, message: str) -> None:
@@ -57,6 +77,38 @@ class Pipeline:
 
     def warn(self, message: str) -> None:
         print(f"warning: {message}", file=sys.stderr, flush=True)
+
+    def in_background(self, work: Callable[..., Any], *args: Any) -> None:
+        """Run ``work(*args)`` on a thread beside the stages that follow, for outputs that no
+        later stage reads (the path's pictures and per-frame IFS files, for people): the
+        render need not wait for them.  The calling stage is stamped only when the work is
+        done, before this update returns; an error in it fails the run then.  When the
+        calling stage is what was asked for, nothing follows it: the work is done at once."""
+        if self._current == self._goal:
+            work(*args)
+            return
+
+        def guarded() -> None:
+            try:
+                work(*args)
+            except BaseException as exc:
+                self._background_errors.append(exc)
+        thread = threading.Thread(target=guarded, name=f"background-{work.__name__}")
+        self._started_here.append(thread)
+        thread.start()
+
+    def _finish_background(self, stamp: bool) -> None:
+        """Wait for background work; stamp its stages (``stamp``) when all of it ended well."""
+        pending, self._pending = self._pending, {}
+        for threads, _ in pending.values():
+            for thread in threads:
+                thread.join()
+        errors, self._background_errors = self._background_errors, []
+        if errors:
+            raise errors[0]
+        if stamp:
+            for name, (_, want) in pending.items():
+                write_atomic(self.ws.stamp(name), want)
 
     @property
     def sequence(self) -> Sequence:
@@ -105,21 +157,43 @@ class Pipeline:
         For the per-frame stage, ``frames`` (default: all) and the render ``options`` of
         :meth:`render_frames`; returns the number of frames rendered (0 for other stages).
         """
+        if self._depth == 0:
+            self._goal = name
+        self._depth += 1
+        finished = False
+        try:
+            done = self._update(name, frames, **options)
+            finished = True
+            return done
+        finally:
+            self._depth -= 1
+            if self._depth == 0:
+                self._finish_background(stamp=finished)
+
+    def _update(self, name: str, frames: list[int] | None, **options: Any) -> int:
         s = stage(name)
         self.write_keys()
+        if s.per_frame:
+            return self._update_frames(s, frames, **options)
         for up in s.after:
             self.update(up)
-        if s.per_frame:
-            return self.render_frames(frames, **options)
-        if self.is_fresh(name):
+        if name in self._pending or self.is_fresh(name):
             return 0
         # Several processes may work on one config at once (array tasks, two `make`s): the
         # first to take the lock computes, and the others find the stage fresh once they get it.
         with locked(self.ws, name):
             if not self.is_fresh(name):
                 started = time.time()
-                stage_function(s)(self)
+                self._started_here, self._current = [], name
+                try:
+                    stage_function(s)(self)
+                finally:
+                    self._current = None
                 self.record_time(name, time.time() - started)
+                if self._started_here:       # stamped when its background work is done
+                    self._pending[name] = (self._started_here, self.stage_digest(name))
+                    self._started_here = []
+                    return 0
                 write_atomic(self.ws.stamp(name), self.stage_digest(name))
         return 0
 
@@ -134,10 +208,51 @@ class Pipeline:
         write_atomic(self.ws.timings, json.dumps(timings, indent=1) + "\n")
 
     # --- the per-frame stage ---------------------------------------------------------------
+    def _update_frames(self, s: Stage, frames: list[int] | None, **options: Any) -> int:
+        """The per-frame stage and those before it.  Rendered here, it starts while the stage
+        that feeds it (one with a ``stream``: the scenes) is still writing: POV-Ray takes each
+        frame as soon as its scene exists."""
+        feeding = [stage(up) for up in s.after if stage(up).stream]
+        local = (options.get("executor") or self.config.render.executor) == "local"
+        for up in s.after:
+            if not (local and stage(up) in feeding):
+                self.update(up)
+        stale = []
+        for feed in feeding if local else []:
+            for up in feed.after:
+                self.update(up)
+            if not self.is_fresh(feed.name):
+                stale.append(feed)
+        if not stale:
+            return self.render_frames(frames, **options)
+        return self.render_frames(frames, source=self._streamed_jobs(stale[0], frames),
+                                  **options)
+
+    def _streamed_jobs(self, feed: Stage, frames: list[int] | None):
+        """The frame jobs of ``frames`` (default: all), each as soon as ``feed`` has written
+        its files; ``feed``'s lock is held, and its stamp written, as a whole stage's are."""
+        wanted = set(range(self.frames) if frames is None else frames)
+        with locked(self.ws, feed.name):
+            if self.is_fresh(feed.name):       # another process wrote them meanwhile
+                yield from self.frame_jobs(sorted(wanted))
+                return
+            started = time.time()
+            for k in stage_function(feed, "stream")(self):
+                if k in wanted:
+                    yield self.frame_jobs([k])[0]
+            self.record_time(feed.name, time.time() - started)
+            write_atomic(self.ws.stamp(feed.name), self.stage_digest(feed.name))
+
     def render_settings(self) -> dict:
         r = self.config.render
         return {"width": r.width, "height": r.height, "quality": r.quality,
                 "antialias": r.antialias}
+
+    def _verified(self, job: FrameJob) -> None:
+        """A frame this process rendered and decoded whole (the movie need not decode it
+        again while the file is the same)."""
+        st = os.stat(job.png)
+        self.verified_frames[job.png] = (st.st_mtime_ns, st.st_size)
 
     def frame_jobs(self, frames: list[int] | None = None) -> list[FrameJob]:
         chosen = range(self.frames) if frames is None else frames
@@ -148,8 +263,12 @@ class Pipeline:
 
     def render_frames(self, frames: list[int] | None = None, *, workers: int | None = None,
                       threads: int | None = None, progress: bool = True,
-                      executor: str | None = None, address: str | None = None) -> int:
+                      executor: str | None = None, address: str | None = None,
+                      source=None) -> int:
         """Render the chosen frames that are not fresh; returns how many were rendered.
+
+        ``source``, for a local render, yields the chosen frames' jobs as their scenes are
+        written (:meth:`_streamed_jobs`).
 
         ``executor`` 'local' renders with a pool of POV-Ray processes here; 'dask' submits the
         frames to the Dask scheduler at ``address`` or, without one, to workers that
@@ -160,7 +279,7 @@ class Pipeline:
         executor = executor or settings.executor
         address = address or settings.address
         started = time.time()
-        jobs = self.frame_jobs(frames)
+        jobs = self.frame_jobs(frames) if source is None else source
         # What an interrupted or killed run left (only files no live process is writing).
         from ..tools.povray import remove_stale_partials
         remove_stale_partials(self.ws.frames_dir, timeout=settings.timeout)
@@ -179,7 +298,9 @@ class Pipeline:
             workers = workers or settings.workers or default_workers(usable_cores(), threads)
             rendered, errors = render_local(jobs, workers=workers, threads=threads,
                                             retries=settings.retries, timeout=settings.timeout,
-                                            progress=progress and not self.quiet)
+                                            progress=progress and not self.quiet,
+                                            total=len(frames) if frames else self.frames,
+                                            on_rendered=self._verified)
             where = f"{workers} workers x {threads} threads"
         if rendered:
             self.record_time(FRAME_STAGE, time.time() - started)

@@ -48,6 +48,10 @@ class Stage:
     part_of: str = ""
     """Another stage whose goal and command bring this one up to date too, after it (the
     report is part of the movie: `make movie` writes it)."""
+    stream: str = ""
+    """'module:function' that computes the stage frame by frame, yielding each frame's number
+    once its files are written: the per-frame stage after it then starts on each frame at once
+    instead of waiting for the last (``function(run)``, a generator)."""
 
     @property
     def make_goal(self) -> str:
@@ -75,7 +79,7 @@ STAGES: tuple[Stage, ...] = (
     Stage("scenes", "write per-frame POV-Ray scenes (scenes/frame_NNNN.pov)",
           run="pipeline.stages.scenes:compute_scenes", after=("points",),
           config=("style", "scene", "camera", "seed", "preview"),
-          writes=("scenes/{frame}.pov",)),
+          writes=("scenes/{frame}.pov",), stream="pipeline.stages.scenes:scene_frames"),
     Stage("render", "render frames with POV-Ray (frames/frame_NNNN.png)",
           run="pipeline.tools.povray:render_frame", after=("scenes",),
           config=("render.width", "render.height", "render.quality", "render.antialias"),

@@ -18,7 +18,6 @@ from ..formats.path_csv import write_path
 from ..formats.workspace import frame_name
 from ..maths.film import plan_film
 from ..maths.ifs import IFS
-from ..maths.parallel import interleaved_map
 from ..maths.path import PlannedPath
 
 if TYPE_CHECKING:
@@ -59,6 +58,12 @@ def _draw_loci(segments: np.ndarray, run: "Pipeline", loci, planned) -> None:
                                                   path_v=path_v))
 
 
+def _write_for_people(run: "Pipeline", loci, planned) -> None:
+    for k in range(run.config.frames):
+        write_if_changed(run.ws.frame_ifs(k), ifs_to_yaml(planned_frame_ifs(run, planned, k)))
+    _draw_loci(np.arange(run.ws.segments), run, loci, planned)
+
+
 def compute_path(run: "Pipeline") -> None:
     config, ws, sequence = run.config, run.ws, run.sequence
     loci = [read_locus(ws.locus_npz(k)) for k in range(ws.segments)]
@@ -69,12 +74,10 @@ def compute_path(run: "Pipeline") -> None:
     planned = film.planned
     for message in film.messages:
         run.warn(f"{config.file}: {message}")
-    for k in range(config.frames):
-        write_if_changed(ws.frame_ifs(k), ifs_to_yaml(planned_frame_ifs(run, planned, k)))
     write_path(ws.path_csv, planned)
-    # One figure per segment, a share per core (matplotlib loaded before the workers fork).
-    import matplotlib.figure  # noqa: F401
-    interleaved_map(_draw_loci, ws.segments, run, loci, planned)
+    # The figures and the per-frame IFS files are for people: no later stage reads them, so
+    # they are written beside the points, scenes and render rather than ahead of them.
+    run.in_background(_write_for_people, run, loci, planned)
     parts = [f"{r.frames} frames, bottleneck {_width(r.bottleneck)} of widest "
              f"{_width(r.widest)}, length {r.length:.2f} (shortest {r.shortest_length:.2f})"
              for r in film.reports]

@@ -1,0 +1,72 @@
+"""One process for the whole film: POV-Ray starts on the first scene while the others are
+written, the path's pictures are written beside the render, and `make movie` is one rule."""
+
+import re
+
+import pytest
+
+from pipeline.engine.runner import Pipeline
+from pipeline.formats.config import load_config
+from pipeline.formats.images import read_image
+import pipeline.stages.path as path_stage
+
+from .conftest import REPO
+
+pytestmark = pytest.mark.slow
+CONFIG = REPO / "tests" / "configs" / "points-dragon.yaml"
+
+
+def _config(tmp_path, frames=24):
+    text = CONFIG.read_text().replace("../../configs/", str(REPO / "configs") + "/")
+    path = tmp_path / "points-dragon.yaml"
+    path.write_text(text.replace("frames: 9", f"frames: {frames}"))
+    return load_config(path)
+
+
+def _started(log):
+    return float(re.search(r"started ([0-9.]+)", log.read_text()).group(1))
+
+
+def test_the_render_starts_before_the_last_scene_is_written(tmp_path):
+    config = _config(tmp_path)
+    pipeline = Pipeline(config, tmp_path / "out", quiet=True)
+    assert pipeline.update("render") == config.frames
+    root = tmp_path / "out" / config.name
+    first_frame = min(_started(log) for log in (root / "logs").glob("frame_*.log"))
+    last_scene = max(p.stat().st_mtime for p in (root / "scenes").glob("frame_*.pov"))
+    assert first_frame < last_scene
+    # Every frame is whole, and the scenes stage is stamped as if it had run alone.
+    for k in range(config.frames):
+        assert read_image(root / "frames" / f"frame_{k:04d}.png").shape == (90, 160, 3)
+    assert pipeline.is_fresh("scenes") and pipeline.update("render") == 0
+
+
+def test_the_path_pictures_are_written_beside_the_render_and_stamped_after(tmp_path):
+    config = _config(tmp_path, frames=9)
+    pipeline = Pipeline(config, tmp_path / "out", quiet=True)
+    pipeline.update("render")
+    root = tmp_path / "out" / config.name
+    assert (root / "locus.png").is_file() and len(list((root / "ifs").glob("*.yaml"))) == 9
+    assert pipeline.is_fresh("path")
+    # A fresh path stays fresh: a second run writes nothing of it again.
+    stamp = (root / ".stamps" / "path.key").stat().st_mtime_ns
+    Pipeline(config, tmp_path / "out", quiet=True).update("render")
+    assert (root / ".stamps" / "path.key").stat().st_mtime_ns == stamp
+
+
+def test_a_failure_in_the_background_fails_the_run_and_leaves_the_stage_unstamped(
+        tmp_path, monkeypatch):
+    # A disk that fills while the pictures are drawn cannot be arranged for one thread only.
+    def no_room(*_):
+        raise OSError(28, "No space left on device")
+    monkeypatch.setattr(path_stage, "_draw_loci", no_room)
+    config = _config(tmp_path, frames=9)
+    pipeline = Pipeline(config, tmp_path / "out", quiet=True)
+    with pytest.raises(OSError, match="No space"):
+        pipeline.update("points")
+    root = tmp_path / "out" / config.name
+    assert (root / "points" / "frame_0008.ply").is_file()        # the points went on
+    assert not (root / ".stamps" / "path.key").exists()           # the path is not done
+    monkeypatch.undo()
+    Pipeline(config, tmp_path / "out", quiet=True).update("points")
+    assert (root / "locus.png").is_file() and (root / ".stamps" / "path.key").exists()

@@ -51,8 +51,11 @@ def test_second_make_does_nothing_and_render_change_skips_upstream(tmp_path, con
     # Only render settings change: frames and movie are redone, nothing upstream.
     config.write_text(config.read_text().replace("width: 160", "width: 128"))
     third = make("movie", output=out, config=config)
-    for stage in ("locus", "path", "points", "scenes"):
-        assert f"pipeline {stage} " not in third.stdout
+    # One process runs the film (the movie's one rule); a stage it finds fresh says nothing.
+    assert third.stdout.count(" -m pipeline ") == 1 and " -m pipeline movie " in third.stdout
+    for stage in ("correspondence", "locus", "path", "points", "scenes"):
+        assert f"{CASE}: {stage}" not in third.stderr
+    assert f"{CASE}: render: 9 frames" in third.stderr
     after = mtimes(root)
     for name in ("locus.npz", "path.csv", "points/frame_0000.ply", "scenes/frame_0000.pov"):
         assert after[Path(name)] == before[Path(name)]

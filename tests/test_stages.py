@@ -13,7 +13,7 @@ from pipeline.engine.keys import key_documents
 from pipeline.engine.runner import Pipeline
 from pipeline.engine.runner import stage_function
 from pipeline.formats.config import load_config
-from pipeline.stages.graph import STAGES, downstream, stage, upstream
+from pipeline.stages.graph import FRAME_STAGE, STAGES, downstream, stage, upstream
 
 from .conftest import REPO
 
@@ -60,15 +60,26 @@ def test_the_make_include_has_a_goal_and_a_rule_per_stage(tmp_path):
                     "--makefile", include, "--jobs", "2"], check=True)
     text = include.read_text()
     root = tmp_path / "points-dragon"
+
+    def targets(s):
+        return " ".join([f"{root}/.stamps/{s.name}.key"]
+                        + [str(root / w.format(name=root.name, locus="locus"))
+                           for w in s.writes if "{frame}" not in w])
+    after_frames = {s.name for s in downstream(FRAME_STAGE)} - {"preview"}
     for s in STAGES:
         assert f"\n{s.make_goal}: " in text, s.make_goal
-        if not s.per_frame:
+        if not s.per_frame and s.name not in after_frames:
             # The stamp and the stage's own outputs are the targets of one rule.
-            targets = " ".join([f"{root}/.stamps/{s.name}.key"]
-                               + [str(root / w.format(name=root.name, locus="locus"))
-                                  for w in s.writes if "{frame}" not in w])
-            assert f"\n{targets} &: " in text, s.name
+            assert f"\n{targets(s)} &: " in text, s.name
     assert text.count("render-frame $(D)") == 2            # a group of frames per job
+    # The movie and its report: one rule, one process that runs every stale stage itself.
+    film = [stage("movie")] + [s for s in STAGES if s.part_of == "movie"]
+    rule = text[text.index(f"\n{' '.join(targets(s) for s in film)} &: "):]
+    recipe = rule.splitlines()[2]
+    assert recipe == "\t$(PIPE) movie $(CONFIG) --output $(OUTPUT) $(QFLAG)"
+    prerequisites = rule.splitlines()[1].split(" &: ")[1]
+    assert "frames/frame_0000.png" not in prerequisites      # no frame rule runs first
+    assert f"{root}/keys/points.json" in prerequisites and "MOVIE_INPUTS" in prerequisites
 
 
 def _checkout_copy(tmp_path):

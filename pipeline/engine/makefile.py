@@ -5,13 +5,19 @@ frames``, ``make movie``) and a rule whose target is the stage's stamp (each fra
 per-frame stage) and whose prerequisites are those of :func:`keys.make_prerequisites`.  Frames
 render in interleaved groups, each frame its own target, so that ``make -jN`` renders N groups
 at once and a killed run resumes frame by frame.
+
+The goals after the frames (the movie, with the report that is part of it) are one rule and
+one process instead: ``python -m pipeline movie`` brings every stale stage up to date itself,
+with POV-Ray starting on the first scene while the others are written, and no process start
+between stages.  That rule is stale when a stage key it depends on changed or when any output
+before it is missing; the command then finds out which stages to run.
 """
 
 from __future__ import annotations
 
 from ..formats.checkout import REPO_ROOT, SCENES_DIR
 from ..formats.workspace import Workspace
-from ..stages.graph import STAGES, stage
+from ..stages.graph import FRAME_STAGE, STAGES, Stage, downstream, stage, upstream
 from .keys import make_prerequisites, stage_outputs
 
 __all__ = ["make_include"]
@@ -45,12 +51,16 @@ def make_include(ws: Workspace, *, frames: int, digests: dict[str, str], jobs: i
         f".PHONY: {' '.join(s.make_goal for s in STAGES)}",
     ]
     rules: list[str] = []
+    whole_film = _whole_film_groups()
     for s in STAGES:
+        if s.name in whole_film:
+            lines.append(f"{s.make_goal}: {' '.join(_targets(ws, s))}")
+            if whole_film[s.name]:
+                rules += _whole_film_rule(ws, s, whole_film[s.name], frames)
+            continue
         prerequisites = " ".join(str(p) for p in make_prerequisites(ws, s, frames))
         if not s.per_frame:
-            stamp = str(ws.stamp(s.name))
-            # The stage's own outputs are targets too: a deleted one makes the stage run again.
-            targets = " ".join([stamp] + [str(p) for p in stage_outputs(ws, s)])
+            targets = " ".join(_targets(ws, s))
             lines.append(f"{s.make_goal}: {targets}")
             rules += [f"{targets} &: {prerequisites}",
                       f"\t$(PIPE) {s.name} $(CONFIG) --output $(OUTPUT) $(QFLAG)", ""]
@@ -78,3 +88,38 @@ def make_include(ws: Workspace, *, frames: int, digests: dict[str, str], jobs: i
     # A stage that is part of another's goal: that goal makes it too.
     lines += [f"{stage(s.part_of).make_goal}: {s.make_goal}" for s in STAGES if s.part_of]
     return "\n".join(lines + [""] + rules)
+
+
+def _targets(ws: Workspace, s: Stage) -> list[str]:
+    # The stage's own outputs are targets too: a deleted one makes the stage run again.
+    return [str(ws.stamp(s.name))] + [str(p) for p in stage_outputs(ws, s)]
+
+
+def _whole_film_groups() -> dict[str, list[Stage]]:
+    """The stages after the frames, each mapped to the group its one rule makes: a stage that
+    is part of no other's goal leads, with the stages that are part of it (the movie and its
+    report); the members map to an empty list (the leader's rule makes them)."""
+    after = [s for s in downstream(FRAME_STAGE) if not s.per_frame]
+    groups: dict[str, list[Stage]] = {}
+    for s in after:
+        if not s.part_of:
+            groups[s.name] = [s] + [p for p in after if p.part_of == s.name]
+    for s in after:
+        if s.part_of:
+            groups[s.name] = []
+    return groups
+
+
+def _whole_film_rule(ws: Workspace, lead: Stage, group: list[Stage], frames: int) -> list[str]:
+    """One rule, one process for ``group``: stale when a key of any stage it depends on is
+    newer than its stamps, or when any stamp or output before it is missing (FORCE)."""
+    before = [s for s in upstream(lead.name)]
+    keys = " ".join(str(ws.key_file(s.name)) for s in before + group)
+    made = [str(ws.stamp(s.name)) for s in before if not s.per_frame]
+    made += [str(p) for s in before for p in stage_outputs(ws, s, frames)]
+    variable = f"{lead.name.upper()}_INPUTS"
+    targets = " ".join(t for s in group for t in _targets(ws, s))
+    return [f"{variable} := {' '.join(made)}",
+            f"{targets} &: {keys} $(if $(filter-out $(wildcard $({variable})),$({variable})),"
+            f"FORCE)",
+            f"\t$(PIPE) {lead.name} $(CONFIG) --output $(OUTPUT) $(QFLAG)", ""]

@@ -14,6 +14,7 @@ carry over.
 
 from __future__ import annotations
 
+import json
 import os
 import platform
 import re
@@ -70,11 +71,13 @@ def bench_locus() -> None:
 
 
 class TreeMemory:
-    """Samples the summed RSS of a process and all its descendants."""
+    """Samples the summed RSS of a process and all its descendants, and the machine's busy
+    CPU time (``busy``: (time, busy seconds of all cores) pairs, from /proc/stat)."""
 
     def __init__(self, pid: int):
         self.root = psutil.Process(pid)
         self.peak = 0
+        self.busy: list[tuple[float, float]] = []
         self.running = True
         self.thread = threading.Thread(target=self._run, daemon=True)
         self.thread.start()
@@ -90,9 +93,19 @@ class TreeMemory:
                     except psutil.Error:
                         pass
                 self.peak = max(self.peak, total)
+                times = psutil.cpu_times()
+                self.busy.append((time.time(), sum(times) - times.idle - times.iowait))
             except psutil.Error:
                 return
             time.sleep(0.05)
+
+    def busy_share(self, start: float, end: float) -> float:
+        """The share of all cores' time that was busy between ``start`` and ``end``."""
+        inside = [(t, b) for t, b in self.busy if start <= t <= end]
+        if len(inside) < 2:
+            return float("nan")
+        (t0, b0), (t1, b1) = inside[0], inside[-1]
+        return (b1 - b0) / ((t1 - t0) * (os.cpu_count() or 1))
 
     def stop(self) -> int:
         self.running = False
@@ -100,8 +113,10 @@ class TreeMemory:
         return self.peak
 
 
-def make(goal: str, output: Path, config: str = "cloud.yaml") -> tuple[float, int, str]:
-    """Run a make goal; returns (wall seconds, peak tree RSS, stderr)."""
+def make(goal: str, output: Path, config: str = "cloud.yaml",
+         monitor: list | None = None) -> tuple[float, int, str]:
+    """Run a make goal; returns (wall seconds, peak tree RSS, stderr).  ``monitor`` receives
+    the TreeMemory that watched it."""
     started = time.perf_counter()
     process = subprocess.Popen(["make", goal, f"CONFIG={config}", f"OUTPUT={output}"],
                                cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
@@ -109,6 +124,8 @@ def make(goal: str, output: Path, config: str = "cloud.yaml") -> tuple[float, in
     memory = TreeMemory(process.pid)
     _, err = process.communicate()
     peak = memory.stop()
+    if monitor is not None:
+        monitor.append(memory)
     if process.returncode != 0:
         raise SystemExit(f"make {goal} failed:\n{err}")
     return time.perf_counter() - started, peak, err
@@ -117,14 +134,30 @@ def make(goal: str, output: Path, config: str = "cloud.yaml") -> tuple[float, in
 def povray_figures(logs: Path) -> tuple[float, float, int]:
     """From POV-Ray's own logs: its CPU-seconds, the wall time from the first frame's start to
     the last one's end, and the frame count."""
-    cpu, starts, ends = 0.0, [], []
+    cpu, intervals = povray_intervals(logs)
+    starts, ends = zip(*intervals)
+    return cpu, max(ends) - min(starts), len(intervals)
+
+
+def povray_intervals(logs: Path) -> tuple[float, list[tuple[float, float]]]:
+    """POV-Ray's own CPU-seconds, and (start, end) of every frame's POV-Ray run."""
+    cpu, intervals = 0.0, []
     for log in sorted(logs.glob("frame_*.log")):
         text = log.read_text()
         cpu += sum(float(x) for x in re.findall(r"([0-9.]+) CPU-seconds total", text))
         head = re.search(r"seconds ([0-9.]+) exit \d+ started ([0-9.]+)", text)
-        starts.append(float(head.group(2)))
-        ends.append(float(head.group(2)) + float(head.group(1)))
-    return cpu, max(ends) - min(starts), len(starts)
+        intervals.append((float(head.group(2)), float(head.group(2)) + float(head.group(1))))
+    return cpu, intervals
+
+
+def union_seconds(intervals: list[tuple[float, float]]) -> float:
+    """How long at least one of the intervals was running."""
+    total, end = 0.0, float("-inf")
+    for a, b in sorted(intervals):
+        if b > end:
+            total += b - max(a, end)
+            end = b
+    return total
 
 
 def bench_movie(name: str = "cloud.yaml", *, default: bool = True) -> None:
@@ -136,7 +169,8 @@ def bench_movie(name: str = "cloud.yaml", *, default: bool = True) -> None:
           f"{config.render.width} x {config.render.height}, {config.style}; {goals})")
     with tempfile.TemporaryDirectory() as folder:
         out = Path(folder)
-        wall, peak, err = make("movie", out, name)
+        begun, watched = time.time(), []
+        wall, peak, err = make("movie", out, name, monitor=watched)
         root = out / config.name
         # What each stage reported about itself ("NAME: stage ... 1.2 s").
         for line in err.splitlines():
@@ -149,17 +183,26 @@ def bench_movie(name: str = "cloud.yaml", *, default: bool = True) -> None:
         print(f"- render: POV-Ray used {cpu:.1f} CPU-s for {frames} frames in {render_wall:.1f} s "
               f"of wall on {cores} cores: efficiency {efficiency:.2f} "
               f"[{'ok' if efficiency >= 0.85 else 'LOW'} vs 0.85]")
+        # What the cores did meanwhile, all processes counted (POV-Ray's own figures leave
+        # out its start-up, its front end and its output, which are CPU time too).
+        _, intervals = povray_intervals(root / "logs")
+        start, end = min(a for a, _ in intervals), max(b for _, b in intervals)
+        print(f"- the cores were {watched[0].busy_share(start, end):.0%} busy during the "
+              f"render (every process counted; POV-Ray's own figures are {efficiency:.0%})")
         if not default:
             return
-        started = time.perf_counter()
-        subprocess.run(["ffmpeg", "-v", "error", "-y", "-framerate", str(config.fps), "-i",
-                        str(root / "frames" / "frame_%04d.png"), "-c:v", "libx264", "-pix_fmt",
-                        "yuv420p", "-crf", str(config.movie.crf), str(out / "x.mp4")],
-                       check=True)
-        ffmpeg = time.perf_counter() - started
+        # ffmpeg's own time, as the movie stage measured it (the encode, then ffprobe's count).
+        ffmpeg = float(json.loads((root / "timings.json").read_text())["ffmpeg"])
         noop, _, _ = make("movie", out, name)
-        # The rest is the stages before the render, Python, Make and process start-up.
-        outside = wall - render_wall - ffmpeg
+        # The rest: Make, Python and process start-up, the stages before the first POV-Ray
+        # starts and after ffmpeg ends, and any moment in between when no POV-Ray runs.
+        intervals = povray_intervals(root / "logs")[1]
+        outside = wall - union_seconds(intervals) - ffmpeg
+        first = min(a for a, _ in intervals) - begun
+        last = begun + wall - max(b for _, b in intervals) - ffmpeg
+        print(f"- before the first POV-Ray starts: {first:.1f} s; with no POV-Ray running "
+              f"during the render: {max(0.0, outside - first - last):.1f} s; after the last "
+              f"one, besides ffmpeg: {last:.1f} s")
         print(f"- total wall {wall:6.1f} s  [{'ok' if wall <= 30 else 'SLOW'} vs 30 s]")
         print(f"- outside POV-Ray and ffmpeg ({ffmpeg:.1f} s): {outside:.1f} s = "
               f"{outside / wall:.1%} of wall [{'ok' if outside / wall <= 0.05 else 'OVER'} vs 5%]")

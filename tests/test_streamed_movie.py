@@ -7,6 +7,7 @@ import pytest
 
 from pipeline.engine.runner import Pipeline
 from pipeline.formats.config import load_config
+from pipeline.formats.errors import StageFailed
 from pipeline.formats.images import read_image
 import pipeline.stages.path as path_stage
 
@@ -62,7 +63,7 @@ def test_a_failure_in_the_background_fails_the_run_and_leaves_the_stage_unstampe
     monkeypatch.setattr(path_stage, "_draw_loci", no_room)
     config = _config(tmp_path, frames=9)
     pipeline = Pipeline(config, tmp_path / "out", quiet=True)
-    with pytest.raises(OSError, match="No space"):
+    with pytest.raises(StageFailed, match=r"path \(beside the render\): .*No space"):
         pipeline.update("points")
     root = tmp_path / "out" / config.name
     assert (root / "points" / "frame_0008.ply").is_file()        # the points went on

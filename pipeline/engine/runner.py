@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import importlib
 import json
+import multiprocessing
 import os
 import sys
-import threading
 import time
 from pathlib import Path
 from typing import Any, Callable
@@ -54,20 +54,19 @@ class Pipeline:
         self._keys_written = False
         # Work a stage left running beside the stages after it (`in_background`), by stage:
         # the stage counts as done in this process, and is stamped once the work has ended.
-        self._started_here: list[threading.Thread] = []
-        self._pending: dict[str, tuple[list[threading.Thread], str]] = {}
+        self._started_here: list = []          # (process, pipe) of the running stage
+        self._pending: dict[str, tuple[list, str]] = {}
         self._current: str | None = None       # the stage whose function is running
-        self._background_errors: list[BaseException] = []
         self._depth = 0
         self._goal: str | None = None          # what the outermost update was asked for
         # Frames this process rendered and checked whole: {png path: (mtime_ns, size)}.
         self.verified_frames: dict[str, tuple[int, int]] = {}
 
     def __getstate__(self) -> dict:
-        # The stages' worker processes get a copy of this pipeline, without the threads of
-        # the background work (which stays this process's to wait for).
+        # The stages' worker processes get a copy of this pipeline, without the background
+        # work (which stays this process's to wait for).
         state = dict(self.__dict__)
-        state.update(_started_here=[], _pending={}, _background_errors=[])
+        state.update(_started_here=[], _pending={})
         return state
 
     # --- what the stage functions use ------------------------------------------------------
@@ -79,33 +78,47 @@ class Pipeline:
         print(f"warning: {message}", file=sys.stderr, flush=True)
 
     def in_background(self, work: Callable[..., Any], *args: Any) -> None:
-        """Run ``work(*args)`` on a thread beside the stages that follow, for outputs that no
-        later stage reads (the path's pictures and per-frame IFS files, for people): the
-        render need not wait for them.  The calling stage is stamped only when the work is
-        done, before this update returns; an error in it fails the run then.  When the
-        calling stage is what was asked for, nothing follows it: the work is done at once."""
+        """Run ``work(*args)`` in a forked process beside the stages that follow, for outputs
+        that no later stage reads (the path's pictures and per-frame IFS files, for people):
+        the render need not wait for them.  The calling stage is stamped only when the work
+        is done, before this update returns; an error in it fails the run then, in one line.
+        When the calling stage is what was asked for, nothing follows it: the work is done at
+        once, here.
+
+        A process, not a thread: the work is mostly Python (YAML, matplotlib), which on a
+        thread would hold this process's interpreter lock against the next stages; and it is
+        forked before those stages start threads of their own."""
         if self._current == self._goal:
             work(*args)
             return
+        context = multiprocessing.get_context("fork")
+        receive, send = context.Pipe(duplex=False)
 
         def guarded() -> None:
             try:
                 work(*args)
-            except BaseException as exc:
-                self._background_errors.append(exc)
-        thread = threading.Thread(target=guarded, name=f"background-{work.__name__}")
-        self._started_here.append(thread)
-        thread.start()
+            except BaseException as exc:   # one line for the parent to report
+                send.send(str(exc) or type(exc).__name__)
+                raise SystemExit(1)
+        child = context.Process(target=guarded, name=f"{self._current} (beside the render)",
+                                daemon=False)
+        child.start()
+        send.close()
+        self._started_here.append((child, receive))
 
     def _finish_background(self, stamp: bool) -> None:
         """Wait for background work; stamp its stages (``stamp``) when all of it ended well."""
         pending, self._pending = self._pending, {}
-        for threads, _ in pending.values():
-            for thread in threads:
-                thread.join()
-        errors, self._background_errors = self._background_errors, []
-        if errors:
-            raise errors[0]
+        failures = []
+        for children, _ in pending.values():
+            for child, receive in children:
+                child.join()
+                if child.exitcode != 0:
+                    said = receive.recv() if receive.poll() else f"exit status {child.exitcode}"
+                    failures.append(f"{child.name}: {said}")
+                receive.close()
+        if failures:
+            raise StageFailed(failures[0])
         if stamp:
             for name, (_, want) in pending.items():
                 write_atomic(self.ws.stamp(name), want)
@@ -311,3 +324,4 @@ class Pipeline:
             raise StageFailed(f"{len(errors)} frame(s) failed: "
                               + ", ".join(str(e.frame) for e in errors))
         return rendered
+

@@ -50,8 +50,8 @@ def _points_of_frames(frames: np.ndarray, run: "Pipeline", planned: PlannedPath)
         else:
             records = _blurred_points(run, planned, k)
         write_ply(run.ws.frame_ply(k), records)
-        xyz = np.stack([records["x"], records["y"], records["z"]], axis=1)
-        boxes[i] = [xyz.min(axis=0), xyz.max(axis=0)]
+        # Column by column: a reduction down a strided (N, 3) copy is several times slower.
+        boxes[i] = [[records[a].min() for a in "xyz"], [records[a].max() for a in "xyz"]]
         roles[i] = trunk_roles(ifs.linear)
     return boxes, roles
 

@@ -150,6 +150,27 @@ def povray_intervals(logs: Path) -> tuple[float, list[tuple[float, float]]]:
     return cpu, intervals
 
 
+def povray_own_share(root: Path, frames: int = 6) -> tuple[float, float]:
+    """Render a few frames again, one at a time, from the commands their logs hold, and
+    compare POV-Ray's own CPU-seconds with what its processes used in all (user + system, of
+    the child processes): (own, all).  The difference is POV-Ray's start-up, front end and
+    output, which its figures leave out; no way of scheduling POV-Ray recovers it."""
+    import resource
+    import shlex
+    own = 0.0
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    for log in sorted((root / "logs").glob("frame_*.log"))[:frames]:
+        head = log.read_text().splitlines()
+        command = shlex.split(head[1].removeprefix("command: "))
+        cwd = head[2].removeprefix("cwd: ")
+        command = [a if not a.startswith("+O") else "+O.bench-again.png" for a in command]
+        done = subprocess.run(command, cwd=cwd, capture_output=True, text=True)
+        own += sum(float(x) for x in re.findall(r"([0-9.]+) CPU-seconds total", done.stderr))
+        Path(cwd, ".bench-again.png").unlink(missing_ok=True)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
 def union_seconds(intervals: list[tuple[float, float]]) -> float:
     """How long at least one of the intervals was running."""
     total, end = 0.0, float("-inf")
@@ -189,6 +210,10 @@ def bench_movie(name: str = "cloud.yaml", *, default: bool = True) -> None:
         start, end = min(a for a, _ in intervals), max(b for _, b in intervals)
         print(f"- the cores were {watched[0].busy_share(start, end):.0%} busy during the "
               f"render (every process counted; POV-Ray's own figures are {efficiency:.0%})")
+        own, used = povray_own_share(root)
+        print(f"- POV-Ray's own figures cover {own / used:.0%} of its processes' CPU time "
+              f"(6 frames again, one at a time: {own:.2f} of {used:.2f} CPU-s), the most "
+              f"the efficiency above can reach")
         if not default:
             return
         # ffmpeg's own time, as the movie stage measured it (the encode, then ffprobe's count).

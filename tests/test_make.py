@@ -137,3 +137,19 @@ def test_make_preview_films_without_povray_and_then_does_nothing(tmp_path, confi
     assert (root / "preview.mp4").is_file() and not (root / "frames").exists()
     again = make("preview", output=out, config=config)
     assert "Nothing to be done" in again.stdout
+
+
+def test_a_density_movie_then_does_nothing_and_a_deleted_frame_is_made_again(tmp_path):
+    # A density film has no .pov scenes: the movie's one rule must not wait for them.
+    ifs = REPO / "configs" / "ifs"
+    config = tmp_path / "dens.yaml"
+    config.write_text(f"name: dens\nkeyframes: [{ifs / 'terdragon.yaml'}, {ifs / 'sierpinski.yaml'}]\n"
+                      "frames: 6\nseed: 3\nstyle: density\nlocus: {resolution: 12}\n"
+                      "render: {width: 96, height: 54}\npreview: {samples_per_pixel: 10}\n")
+    out = tmp_path / "out"
+    make("movie", output=out, config=config)
+    assert "Nothing to be done" in make("movie", output=out, config=config).stdout
+    (out / "dens" / "frames" / "frame_0002.png").unlink()
+    again = make("movie", output=out, config=config)
+    assert "dens: render: 1 frames" in again.stderr
+    assert "Nothing to be done" in make("movie", output=out, config=config).stdout

@@ -2,7 +2,12 @@
 written, the path's pictures are written beside the render, and `make movie` is one rule."""
 
 import re
+import signal
+import subprocess
+import sys
+import time
 
+import psutil
 import pytest
 
 from pipeline.engine.runner import Pipeline
@@ -48,6 +53,8 @@ def test_the_path_pictures_are_written_beside_the_render_and_stamped_after(tmp_p
     pipeline.update("render")
     root = tmp_path / "out" / config.name
     assert (root / "locus.png").is_file() and len(list((root / "ifs").glob("*.yaml"))) == 9
+    source = (root / "ifs" / "frame_0004.yaml").read_text().splitlines()[1]
+    assert re.fullmatch(r"source: morph points-dragon at u=0\.\d+, v=0\.\d+", source), source
     assert pipeline.is_fresh("path")
     # A fresh path stays fresh: a second run writes nothing of it again.
     stamp = (root / ".stamps" / "path.key").stat().st_mtime_ns
@@ -71,3 +78,55 @@ def test_a_failure_in_the_background_fails_the_run_and_leaves_the_stage_unstampe
     monkeypatch.undo()
     Pipeline(config, tmp_path / "out", quiet=True).update("points")
     assert (root / "locus.png").is_file() and (root / ".stamps" / "path.key").exists()
+
+
+DRIVER = ("import sys, time\n"
+          "import pipeline.stages.path as path\n"
+          "path._draw_loci = lambda *args: time.sleep(60)   # the pictures take their time\n"
+          "from pipeline.cli import main\n"
+          "sys.exit(main(sys.argv[1:]))\n")
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_signal_stops_the_background_work_too(tmp_path, signum):
+    # Only the main process gets the signal (as from `kill` or a timeout), while the path's
+    # background work is still running: it is ended at once, and the path is not stamped.
+    config = _config(tmp_path, frames=24)
+    out = tmp_path / "out"
+    process = subprocess.Popen([sys.executable, "-c", DRIVER, "movie", str(config.file),
+                                "--output", str(out)], cwd=REPO, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.PIPE, text=True, start_new_session=True)
+    logs = out / config.name / "logs"
+    deadline = time.monotonic() + 120
+    while not list(logs.glob("frame_*.log")) and time.monotonic() < deadline:
+        assert process.poll() is None, process.communicate()
+        time.sleep(0.02)
+    helpers = psutil.Process(process.pid).children(recursive=True)
+    assert any("python" in p.name() for p in helpers)       # the background work
+    sent = time.monotonic()
+    process.send_signal(signum)
+    try:
+        _, stderr = process.communicate(timeout=20)
+    finally:
+        process.kill()
+    assert process.returncode == 128 + signum, stderr
+    assert time.monotonic() - sent < 5
+    assert stderr.strip().splitlines()[-1] == "interrupted" and "Traceback" not in stderr
+    assert not (out / config.name / ".stamps" / "path.key").exists()
+    deadline = time.monotonic() + 5
+    while any(p.is_running() and p.status() != psutil.STATUS_ZOMBIE for p in helpers) \
+            and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not any(p.is_running() and p.status() != psutil.STATUS_ZOMBIE for p in helpers)
+
+
+def test_a_failed_render_keeps_the_finished_path_stamped(tmp_path, monkeypatch):
+    import pipeline.tools.povray as povray
+    monkeypatch.setattr(povray, "POVRAY", "false")              # every frame fails
+    config = _config(tmp_path, frames=9)
+    pipeline = Pipeline(config, tmp_path / "out", quiet=True)
+    with pytest.raises(StageFailed, match="frame"):
+        pipeline.update("render")
+    root = tmp_path / "out" / config.name
+    assert pipeline.is_fresh("path") and (root / "locus.png").is_file()
+    assert pipeline.is_fresh("scenes")

@@ -74,19 +74,30 @@ def render_local(jobs: Iterable[FrameJob], *, workers: int, threads: int, retrie
     # One queue of events for the loop below: jobs from the feeder, finished renders, the
     # feeder's end or its error.  The loop only ever waits on this queue.
     events: queue.Queue = queue.Queue()
+    aborted = threading.Event()
 
     def feed() -> None:
         try:
             for job in jobs:
+                if aborted.is_set():            # the render stopped: write no more scenes
+                    break
                 events.put(("job", job) if checked or not job.is_fresh() else ("fresh", job))
         except BaseException as exc:            # the scenes failed: stop, say why
             events.put(("error", exc))
         else:
             events.put(("end", None))
+        finally:
+            # A source left half-way is closed here, on its own thread: its stage is not
+            # stamped, and its lock is let go.
+            close = getattr(jobs, "close", None)
+            if close is not None:
+                close()
 
+    feeder = threading.Thread(target=feed, name="frame-feeder", daemon=True)
     try:
         with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
             running: dict[Future, FrameJob] = {}
+            busy: list[FrameJob] = []       # rendered by another process: waited for last
 
             def submit(job: FrameJob, blocking: bool) -> None:
                 future = pool.submit(render_frame, job, threads=threads, retries=retries,
@@ -94,10 +105,15 @@ def render_local(jobs: Iterable[FrameJob], *, workers: int, threads: int, retrie
                 running[future] = job
                 future.add_done_callback(lambda f: events.put(("done", f)))
 
-            threading.Thread(target=feed, name="frame-feeder", daemon=True).start()
+            feeder.start()
             fed = False
             try:
-                while not fed or running:
+                while not fed or running or busy:
+                    if fed and not running:     # nothing else left: wait for the others
+                        for job in busy:
+                            submit(job, True)
+                        busy = []
+                        continue
                     kind, item = events.get()
                     if kind == "job":
                         submit(item, False)
@@ -116,7 +132,7 @@ def render_local(jobs: Iterable[FrameJob], *, workers: int, threads: int, retrie
                             errors.append(exc)
                             status = "failed"
                         if status == "busy":        # another process renders it: wait last
-                            submit(job, True)
+                            busy.append(job)
                             continue
                         if status == "rendered":
                             rendered += 1
@@ -134,6 +150,9 @@ def render_local(jobs: Iterable[FrameJob], *, workers: int, threads: int, retrie
                     stopped_here = True
                 raise
     finally:
+        aborted.set()
+        if feeder.is_alive():
+            feeder.join()                   # at most the scene it is writing
         if stopped_here:
             clear_stop()
         if meter is not None:

@@ -115,8 +115,12 @@ def _whole_film_rule(ws: Workspace, lead: Stage, group: list[Stage], frames: int
     newer than its stamps, or when any stamp or output before it is missing (FORCE)."""
     before = [s for s in upstream(lead.name)]
     keys = " ".join(str(ws.key_file(s.name)) for s in before + group)
+    # What the command makes again when it is missing: the stamps and single outputs of the
+    # stages before, and every frame (the per-frame files of other stages are not checked:
+    # a frame is keyed by its scene's content, and the stage by its stamp).
     made = [str(ws.stamp(s.name)) for s in before if not s.per_frame]
-    made += [str(p) for s in before for p in stage_outputs(ws, s, frames)]
+    made += [str(p) for s in before if not s.per_frame for p in stage_outputs(ws, s)]
+    made += [t for s in before if s.per_frame for t in _frame_targets(ws, s.name, frames)]
     variable = f"{lead.name.upper()}_INPUTS"
     targets = " ".join(t for s in group for t in _targets(ws, s))
     return [f"{variable} := {' '.join(made)}",

@@ -27,6 +27,7 @@ from ..formats.correspondence_json import read_pairings
 from ..maths.sequence import Sequence, build_sequence
 from ..maths.parallel import usable_cores
 from ..stages.graph import FRAME_STAGE, Stage, stage
+from ..tools.children import stop_requested
 from ..tools.povray import FrameJob, frame_job
 from .frames import default_workers, render_local
 from .keys import digest, is_fresh, key_documents, locked, write_key_files
@@ -97,8 +98,8 @@ class Pipeline:
         def guarded() -> None:
             try:
                 work(*args)
-            except BaseException as exc:   # one line for the parent to report
-                send.send(str(exc) or type(exc).__name__)
+            except BaseException as exc:   # one line for the parent to report (short: a
+                send.send((str(exc) or type(exc).__name__)[:2000])  # pipe's buffer is finite)
                 raise SystemExit(1)
         child = context.Process(target=guarded, name=f"{self._current} (beside the render)",
                                 daemon=False)
@@ -106,22 +107,28 @@ class Pipeline:
         send.close()
         self._started_here.append((child, receive))
 
-    def _finish_background(self, stamp: bool) -> None:
-        """Wait for background work; stamp its stages (``stamp``) when all of it ended well."""
+    def _finish_background(self, unwinding: bool) -> None:
+        """Wait for background work and stamp each stage whose work ended well, whether or
+        not a later stage failed (``unwinding``: an error or a stop is on its way out, which
+        a failure here must not hide).  On a stop the work is ended at once, unstamped."""
         pending, self._pending = self._pending, {}
+        stopping = stop_requested() is not None
         failures = []
-        for children, _ in pending.values():
+        for name, (children, want) in pending.items():
+            whole = True
             for child, receive in children:
+                if stopping:
+                    child.terminate()
                 child.join()
                 if child.exitcode != 0:
+                    whole = False
                     said = receive.recv() if receive.poll() else f"exit status {child.exitcode}"
                     failures.append(f"{child.name}: {said}")
                 receive.close()
-        if failures:
-            raise StageFailed(failures[0])
-        if stamp:
-            for name, (_, want) in pending.items():
+            if whole and not stopping:
                 write_atomic(self.ws.stamp(name), want)
+        if failures and not (unwinding or stopping):
+            raise StageFailed(failures[0])
 
     @property
     def sequence(self) -> Sequence:
@@ -181,7 +188,7 @@ class Pipeline:
         finally:
             self._depth -= 1
             if self._depth == 0:
-                self._finish_background(stamp=finished)
+                self._finish_background(unwinding=not finished)
 
     def _update(self, name: str, frames: list[int] | None, **options: Any) -> int:
         s = stage(name)

@@ -99,7 +99,7 @@ class MorphFamily:
         return IFS(name=name or f"{self.name}-u{u:.4f}-v{v:.4f}",
                    linear=self.linear([u])[0], translation=self.translation([v])[0],
                    weights=self.weights(u),
-                   source=f"morph {self.name} at u={u!r}, v={v!r}")
+                   source=f"morph {self.name} at u={float(u)!r}, v={float(v)!r}")
 
 
 def map_cost(initial: IFS, final: IFS, *, n_samples: int = 512) -> np.ndarray:

@@ -245,6 +245,7 @@ class Pipeline:
                 stale.append(feed)
         if not stale:
             return self.render_frames(frames, **options)
+        _ = self.sequence   # built here, not on the feeder's thread by the first scene that asks
         return self.render_frames(frames, source=self._streamed_jobs(stale[0], frames),
                                   **options)
 

@@ -24,6 +24,7 @@ import numpy as np
 import yaml
 
 from pipeline.formats.config import load_config
+from pipeline.formats.correspondence_json import read_pairings
 from pipeline.maths.connectivity import connected_batch
 from pipeline.maths.sequence import build_sequence
 
@@ -82,6 +83,8 @@ def bench_adaptive_locus() -> None:
         folder = Path(name)
         adaptive_s, adaptive, decided = run_locus(folder, "adaptive")
         full_s, full, _ = run_locus(folder, "full")
+        # The pairing the runs chose (correspondence: auto), which the brackets must use too.
+        pairings = read_pairings(next((folder / "out-full").glob("*/correspondence.json")))
     cells = full.size
     differ = np.argwhere(adaptive != full)
     agreement = 1.0 - len(differ) / cells
@@ -95,7 +98,8 @@ def bench_adaptive_locus() -> None:
           f"[{ok(agreement >= GOAL_AGREEMENT)} vs {GOAL_AGREEMENT:.1%}]")
     if len(differ):
         config = load_config(CONFIG)
-        family = build_sequence(list(config.keyframes), [None], loop=False).families[0]
+        family = build_sequence(list(config.keyframes), pairings, loop=config.loop,
+                                extra_turns=config.extra_turns).families[0]
         tolerance = config.locus.tolerance
         outside = 0
         for vi, ui in differ:

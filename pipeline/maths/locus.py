@@ -25,9 +25,9 @@ For :math:`R = 512`, :math:`h_0 = 8` (65 x 65 nodes).
 :math:`t` for which the pieces within :math:`t` of each other form a connected graph), the
 verdict at :math:`\tau` is True for :math:`\theta \le \tau` and False for
 :math:`\theta > 1.1\tau`.  A decided cell is *strong* when its verdict survives a change of
-tolerance: a connected cell still connected at :math:`0.9\tau` (so :math:`\theta \le 0.99\tau`),
+tolerance: a connected cell still connected at :math:`0.8\tau` (so :math:`\theta \le 0.88\tau`),
 a disconnected one still disconnected at :math:`1.2\tau` (so :math:`\theta > 1.2\tau`).
-Otherwise it is *weak*, :math:`\theta \in (0.9\tau, 1.32\tau]`: near the boundary whatever its
+Otherwise it is *weak*, :math:`\theta \in (0.8\tau, 1.32\tau]`: near the boundary whatever its
 neighbours say.  That is one more test for a cell, and only for decided cells that border
 cells that would otherwise be filled in.
 
@@ -57,7 +57,7 @@ A cell can differ from the full grid only inside a region :math:`K` of 3., as pa
 *island* of the other verdict lying wholly inside it.  Such an island contains no node of the
 coarse lattice (so wherever it crosses a lattice line it is narrower than :math:`h_0` cells),
 touches no traced boundary, no cell next to it is weak, and every cell around :math:`K` is
-strongly certified: :math:`\theta \le 0.99\tau` around a missed disconnected island,
+strongly certified: :math:`\theta \le 0.88\tau` around a missed disconnected island,
 :math:`\theta > 1.2\tau` around a missed connected one.  Thin features *attached* to anything
 found (a sliver off a region, a strip joining two regions, the tip of a tapering wedge) are
 traced to their ends whatever their width, since their boundary is connected to a traced one
@@ -65,10 +65,11 @@ traced to their ends whatever their width, since their boundary is connected to 
 traced cell) are found through 3.  What remains possible is a detached island narrower than
 the coarse spacing across every lattice line, inside a region certified well away from the
 band: a feature that a full 64 x 64 grid would miss as well.  Measured on
-configs/dragon-sierpinski.yaml at 512 x 512 (tests/bench_locus.py): about 10% of the cells
-decided, every cell equal to the full grid's.  Without the weak-certificate rule, seven cells
-of two tiny disconnected islands would be missed, all with gaps bracketed within
-:math:`(1.0, 1.19]\,\tau`, at the band.
+configs/dragon-sierpinski.yaml at 512 x 512 (tests/bench_locus.py, the maps paired as its
+correspondence stage chooses): about 12% of the cells decided, every cell equal to the full
+grid's.  With a connected cell strong from :math:`0.9\tau` on (:math:`\theta \le 0.99\tau`), four
+cells of a tiny disconnected island were missed, one of them with a gap bracketed in
+:math:`(1.14, 1.28]\,\tau`, beyond the band; without the weak-certificate rule, more.
 
 References
 ----------
@@ -100,7 +101,7 @@ REFINE_MODES = ("adaptive", "full")
 _COARSE_INTERVALS = 63
 # A connected cell is strong when still connected at _WEAK_LOW * tau, a disconnected one when
 # still disconnected at _WEAK_HIGH * tau.
-_WEAK_LOW = 0.9
+_WEAK_LOW = 0.8
 _WEAK_HIGH = 1.2
 # Batches smaller than this run in this process (a pool costs about 10 ms).
 _POOL_MIN = 32

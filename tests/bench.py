@@ -198,7 +198,9 @@ def bench_movie(name: str = "cloud.yaml", *, default: bool = True) -> None:
             match = re.match(rf"{config.name}: (\w+).*?([0-9.]+) s\b", line)
             if match and match.group(1) != "render":
                 print(f"- {match.group(1):<7} {float(match.group(2)):6.1f} s  ({line.split(': ', 1)[1]})")
-        cpu, render_wall, frames = povray_figures(root / "logs")
+        cpu, intervals = povray_intervals(root / "logs")
+        start, end = min(a for a, _ in intervals), max(b for _, b in intervals)
+        render_wall, frames = end - start, len(intervals)
         # Render efficiency: POV-Ray's own CPU-seconds over the cores the render phase held.
         efficiency = cpu / (render_wall * cores)
         print(f"- render: POV-Ray used {cpu:.1f} CPU-s for {frames} frames in {render_wall:.1f} s "
@@ -206,8 +208,6 @@ def bench_movie(name: str = "cloud.yaml", *, default: bool = True) -> None:
               f"[{'ok' if efficiency >= 0.85 else 'LOW'} vs 0.85]")
         # What the cores did meanwhile, all processes counted (POV-Ray's own figures leave
         # out its start-up, its front end and its output, which are CPU time too).
-        _, intervals = povray_intervals(root / "logs")
-        start, end = min(a for a, _ in intervals), max(b for _, b in intervals)
         print(f"- the cores were {watched[0].busy_share(start, end):.0%} busy during the "
               f"render (every process counted; POV-Ray's own figures are {efficiency:.0%})")
         own, used = povray_own_share(root)
@@ -221,10 +221,8 @@ def bench_movie(name: str = "cloud.yaml", *, default: bool = True) -> None:
         noop, _, _ = make("movie", out, name)
         # The rest: Make, Python and process start-up, the stages before the first POV-Ray
         # starts and after ffmpeg ends, and any moment in between when no POV-Ray runs.
-        intervals = povray_intervals(root / "logs")[1]
         outside = wall - union_seconds(intervals) - ffmpeg
-        first = min(a for a, _ in intervals) - begun
-        last = begun + wall - max(b for _, b in intervals) - ffmpeg
+        first, last = start - begun, begun + wall - end - ffmpeg
         print(f"- before the first POV-Ray starts: {first:.1f} s; with no POV-Ray running "
               f"during the render: {max(0.0, outside - first - last):.1f} s; after the last "
               f"one, besides ffmpeg: {last:.1f} s")

@@ -232,22 +232,19 @@ class Pipeline:
         """The per-frame stage and those before it.  Rendered here, it starts while the stage
         that feeds it (one with a ``stream``: the scenes) is still writing: POV-Ray takes each
         frame as soon as its scene exists."""
-        feeding = [stage(up) for up in s.after if stage(up).stream]
         local = (options.get("executor") or self.config.render.executor) == "local"
+        feed = next((stage(up) for up in s.after if stage(up).stream), None) if local else None
         for up in s.after:
-            if not (local and stage(up) in feeding):
+            if feed is None or up != feed.name:
                 self.update(up)
-        stale = []
-        for feed in feeding if local else []:
+        if feed is not None:
             for up in feed.after:
                 self.update(up)
             if not self.is_fresh(feed.name):
-                stale.append(feed)
-        if not stale:
-            return self.render_frames(frames, **options)
-        _ = self.sequence   # built here, not on the feeder's thread by the first scene that asks
-        return self.render_frames(frames, source=self._streamed_jobs(stale[0], frames),
-                                  **options)
+                _ = self.sequence   # built here, not on the feeder's thread by a scene
+                return self.render_frames(frames, source=self._streamed_jobs(feed, frames),
+                                          **options)
+        return self.render_frames(frames, **options)
 
     def _streamed_jobs(self, feed: Stage, frames: list[int] | None):
         """The frame jobs of ``frames`` (default: all), each as soon as ``feed`` has written
@@ -320,7 +317,7 @@ class Pipeline:
             rendered, errors = render_local(jobs, workers=workers, threads=threads,
                                             retries=settings.retries, timeout=settings.timeout,
                                             progress=progress and not self.quiet,
-                                            total=len(frames) if frames else self.frames,
+                                            total=self.frames if frames is None else len(frames),
                                             on_rendered=self._verified)
             where = f"{workers} workers x {threads} threads"
         if rendered:
@@ -332,4 +329,3 @@ class Pipeline:
             raise StageFailed(f"{len(errors)} frame(s) failed: "
                               + ", ".join(str(e.frame) for e in errors))
         return rendered
-

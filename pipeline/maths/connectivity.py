@@ -760,9 +760,12 @@ def _run(linear: np.ndarray, translation: np.ndarray, tolerance: float,
     if n_maps == 1 or bsz == 0:
         return verdict, edges
 
-    # Each IFS starts with one candidate per pair of maps: fewer IFS a chunk when there are
-    # many maps, so that a chunk starts within _MAX_LIVE candidates.
-    chunk = max(1, min(_CHUNK, _MAX_LIVE // n_pairs))
+    # Each IFS starts with one candidate per pair of maps, and the first split gives each
+    # candidate n_maps children: fewer IFS a chunk when there are many maps, so that the first
+    # round's children fit within _MAX_LIVE.  (Sized by candidates alone, a chunk of a 255-map
+    # grid started 255 times over the bound and spent its first rounds evicting: twice the
+    # time and three times the memory.)
+    chunk = max(1, min(_CHUNK, _MAX_LIVE // (n_pairs * n_maps)))
     queue = [np.arange(start, min(start + chunk, bsz)) for start in range(0, bsz, chunk)]
     while queue:
         index = queue.pop()

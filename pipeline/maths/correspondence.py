@@ -6,7 +6,7 @@ geometry alone (`pipeline.maths.sequence.geometric_pairing`) moves each piece th
 says nothing about whether the in-between shapes stay connected.  Here every pairing of a
 segment (all of them when the larger side has at most ``ENUMERATE_UP_TO`` maps; beyond, the
 geometric one and its ``FEW`` cheapest single swaps) gets a coarse ``COARSE`` x ``COARSE``
-locus, and its *width* is the bottleneck of the widest connected route across it
+locus (never finer than the film's own locus grid), and its *width* is the bottleneck of the widest connected route across it
 (`pipeline.maths.path.route_width`: negative when no connected route exists, infinite when no
 cell is disconnected).  The widest wins; ties go to the lower geometric cost (`map_cost`), so
 where connectedness does not decide, the choice is the geometric one.
@@ -61,12 +61,13 @@ class Choice:
     """How many pairings there were."""
 
 
-def _coarse_locus(start: IFS, end: IFS, tolerance: float, extra_turns: int) -> np.ndarray:
+def _coarse_locus(start: IFS, end: IFS, tolerance: float, extra_turns: int,
+                  size: int) -> np.ndarray:
     family = build_morph(start, end, correspondence=list(range(start.n_maps)),
                          extra_turns=extra_turns)
-    grid = np.linspace(0.0, 1.0, COARSE)
+    grid = np.linspace(0.0, 1.0, size)
     linear, translation = family.linear(grid), family.translation(grid)
-    shape = (COARSE, COARSE)
+    shape = (size, size)
     batch_linear = np.broadcast_to(linear[None], shape + linear.shape[1:])
     batch_translation = np.broadcast_to(translation[:, None], shape + translation.shape[1:])
     verdict = connected_batch(batch_linear.reshape((-1,) + linear.shape[1:]),
@@ -86,12 +87,12 @@ def _segment_ends(keyframes: list[IFS], history: np.ndarray, k: int, pairing: Pa
 
 
 def _score(share: np.ndarray, keyframes, history, k, pairings, closing, tolerance,
-           extra_turns) -> list[tuple[float, float]]:
+           extra_turns, size) -> list[tuple[float, float]]:
     scores = []
     for index in share:
         widths, shares = [], []
         for start, end in _segment_ends(keyframes, history, k, pairings[index], closing):
-            connected = _coarse_locus(start, end, tolerance, extra_turns)
+            connected = _coarse_locus(start, end, tolerance, extra_turns, size)
             widths.append(route_width(connected))
             shares.append(float(connected.mean()))
         scores.append((min(widths), min(shares)))
@@ -103,30 +104,63 @@ def _candidates(current: IFS, target: IFS, cost: np.ndarray) -> tuple[list[Pairi
     if max(p, n) <= ENUMERATE_UP_TO:
         found = all_pairings(p, n)
         return found, len(found)
-    best = geometric_pairing(current, target)
+    best = geometric_pairing(current, target, cost)
     found = {tuple(best)}
+    swap_costs = _swap_costs(cost, best) if p >= n else None
     # Its single swaps: exchange the partners of two pairs.
+    costs = {}
+    index = 0
     for a in range(len(best)):
         for b in range(a + 1, len(best)):
             (i, j), (i2, j2) = best[a], best[b]
             swapped = best[:a] + [(i, j2)] + best[a + 1:b] + [(i2, j)] + best[b + 1:]
-            found.add(tuple(sorted(swapped)))
-    ranked = sorted(found, key=lambda c: pairing_cost(cost, list(c)))
+            key = tuple(sorted(swapped))
+            found.add(key)
+            if swap_costs is not None:
+                costs[key] = swap_costs[index]
+            index += 1
+    costs[tuple(best)] = pairing_cost(cost, best)
+    ranked = sorted(found, key=lambda c: costs[c] if c in costs else pairing_cost(cost, list(c)))
     return [list(c) for c in ranked[:FEW + 1]], len(found)
 
 
+def _swap_costs(cost: np.ndarray, best: Pairing, block: int = 4096) -> np.ndarray:
+    """`pairing_cost` of every single swap of ``best`` (pairs a < b, in row order), to the bit.
+
+    Each position appears once in ``best`` (p >= n), so a swap keeps the pairs' order and its
+    cost is the same sum, left to right, with two terms replaced: `numpy.add.accumulate` adds
+    in that order, as `pairing_cost` does.  (At 255 maps the 32,385 sums one by one took 3 s.)
+    """
+    i = np.array([x for x, _ in best])
+    j = np.array([y for _, y in best])
+    values = cost[i, j]
+    a, b = np.triu_indices(len(best), 1)
+    out = np.empty(a.size)
+    for lo in range(0, a.size, block):
+        sa, sb = a[lo:lo + block], b[lo:lo + block]
+        rows = np.repeat(values[None], sa.size, axis=0)
+        r = np.arange(sa.size)
+        rows[r, sa] = cost[i[sa], j[sb]]
+        rows[r, sb] = cost[i[sb], j[sa]]
+        out[lo:lo + block] = np.add.accumulate(rows, axis=1)[:, -1]
+    return out
+
+
 def choose_pairing(keyframes: list[IFS], history: np.ndarray, k: int, *, closing: bool,
-                   tolerance: float, extra_turns: int = 0,
+                   tolerance: float, extra_turns: int = 0, coarse: int = COARSE,
                    workers: int | None = None) -> Choice:
     """The pairing of segment k (keyframe k to k + 1) whose coarse locus is widest.
 
     ``history`` (k + 1, p) is the chain so far; ``closing`` scores the loop's closing segment
-    with it (segment k is then the last free one).
+    with it (segment k is then the last free one).  ``coarse`` is the side of the scoring
+    grid: a film whose own locus is coarser than `COARSE` passes its resolution, since a
+    finer score than the locus that plans the path would only cost time (a cell of a
+    255-map IFS costs about 0.4 CPU-seconds).
     """
     current = padded(keyframes[k], history[k])
     target = keyframes[k + 1]
     cost = map_cost(current, target)
-    geometric = geometric_pairing(current, target)
+    geometric = geometric_pairing(current, target, cost)
     candidates, considered = _candidates(current, target, cost)
     if geometric not in candidates:
         candidates.append(geometric)
@@ -155,7 +189,7 @@ def choose_pairing(keyframes: list[IFS], history: np.ndarray, k: int, *, closing
     while start < len(candidates):
         batch = candidates[start:start + size]
         results = interleaved_map(_score, len(batch), keyframes, history, k, batch, closing,
-                                  tolerance, extra_turns, workers=workers)
+                                  tolerance, extra_turns, coarse, workers=workers)
         widths = [None] * len(batch)
         for share, values in results:
             for index, value in zip(share, values):
@@ -171,7 +205,7 @@ def choose_pairing(keyframes: list[IFS], history: np.ndarray, k: int, *, closing
     if geometric_scored is None:
         # Not reached by the search (something cheaper was connected everywhere): score it.
         ((w, s),) = _score(np.arange(1), keyframes, history, k, [geometric], closing,
-                           tolerance, extra_turns)
+                           tolerance, extra_turns, coarse)
         geometric_scored = ScoredPairing(pairing=geometric, cost=pairing_cost(cost, geometric),
                                          width=w, connected_share=s)
     return Choice(chosen=chosen, geometric=geometric_scored, scored=scored,

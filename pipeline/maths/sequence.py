@@ -79,12 +79,14 @@ def extend_chain(history: np.ndarray, pairing: Pairing) -> np.ndarray:
     return np.vstack([history[:, positions], targets[None]])
 
 
-def geometric_pairing(current: IFS, target: IFS) -> Pairing:
+def geometric_pairing(current: IFS, target: IFS, cost: np.ndarray | None = None) -> Pairing:
     """The pairing of least geometric cost (`map_cost`): a rectangular assignment of
     min(p, n) distinct pairs, then each position or map left over paired with its cheapest
-    partner.  Between two keyframes it is `match_maps`' choice."""
+    partner.  Between two keyframes it is `match_maps`' choice.  ``cost`` is
+    ``map_cost(current, target)`` where the caller has it already (seconds at 255 maps)."""
     from .assignment import linear_sum_assignment
-    cost = map_cost(current, target)
+    if cost is None:
+        cost = map_cost(current, target)
     rows, cols = linear_sum_assignment(cost)
     pairs = list(zip(rows.tolist(), cols.tolist()))
     p, n = cost.shape

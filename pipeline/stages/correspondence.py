@@ -60,6 +60,7 @@ def compute_correspondence(run: "Pipeline") -> None:
     history = np.arange(keyframes[0].n_maps)[None]
     pairings, segments = [], []
     started = time.time()
+    coarse = min(COARSE, config.locus.resolution)
     for k in range(free):
         current, target = padded(keyframes[k], history[k]), keyframes[k + 1]
         record = {"segment": k, "from": keyframes[k].name, "to": target.name,
@@ -68,12 +69,12 @@ def compute_correspondence(run: "Pipeline") -> None:
             closing = config.loop and k == free - 1
             choice = choose_pairing(keyframes, history, k, closing=closing,
                                     tolerance=config.locus.tolerance,
-                                    extra_turns=config.extra_turns)
+                                    extra_turns=config.extra_turns, coarse=coarse)
             pairing = choice.chosen.pairing
             same = choice.chosen.pairing == choice.geometric.pairing
             with_closing = " with the closing segment" if closing else ""
-            reason = (f"{_describe_width(choice.chosen.width)}{with_closing} on a {COARSE} x "
-                      f"{COARSE} locus, of {choice.considered} pairings scored as far as "
+            reason = (f"{_describe_width(choice.chosen.width)}{with_closing} on a {coarse} x "
+                      f"{coarse} locus, of {choice.considered} pairings scored as far as "
                       f"{len(choice.scored)}; "
                       + ("the geometric pairing" if same else
                          f"the geometric pairing has {_describe_width(choice.geometric.width)}"))

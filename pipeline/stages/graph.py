@@ -62,7 +62,8 @@ STAGES: tuple[Stage, ...] = (
     Stage("correspondence", "choose which map becomes which, segment by segment "
           "(correspondence.json)",
           run="pipeline.stages.correspondence:compute_correspondence",
-          config=("keyframes", "loop", "correspondence", "extra_turns", "locus.tolerance"),
+          config=("keyframes", "loop", "correspondence", "extra_turns", "locus.tolerance",
+                  "locus.resolution"),
           writes=("correspondence.json",)),
     Stage("locus", "compute each segment's connectedness locus (locus.npz, or locus_KK.npz)",
           run="pipeline.stages.locus:compute_locus", after=("correspondence",),

@@ -183,6 +183,23 @@ def test_correspondence_auto_is_explained_in_a_line_and_a_file(write, tmp_path, 
     assert segment["chosen"]["pairs"] == document["pairings"][0]
 
 
+def test_pairings_are_scored_no_finer_than_the_films_own_locus(write, tmp_path, capsys):
+    # Scoring candidates on a grid finer than the one that plans the path only costs time
+    # (seconds per candidate at hundreds of maps); a coarser film locus sets the grid.
+    config = film_config(write, "coarse", ["terdragon", "sierpinski"], frames=12,
+                         locus={"resolution": 8})
+    Pipeline(config, tmp_path).update("correspondence")
+    line = [x for x in capsys.readouterr().err.splitlines() if "correspondence 0" in x]
+    assert len(line) == 1 and "on a 8 x 8 locus" in line[0]
+    finer = film_config(write, "coarse", ["terdragon", "sierpinski"], frames=12,
+                        locus={"resolution": 40})
+    run = Pipeline(finer, tmp_path, quiet=True)
+    assert not run.is_fresh("correspondence")
+    run.update("correspondence")
+    reason = json.loads(run.ws.correspondence_json.read_text())["segments"][0]["reason"]
+    assert "on a 13 x 13 locus" in reason
+
+
 def test_initial_and_final_are_keyframes_of_two(write):
     a, b = str(IFS / "sierpinski.yaml"), str(IFS / "tree.yaml")
     old = load_config(write("old.yaml", yaml.safe_dump({"name": "x", "initial": a, "final": b})))

@@ -11,32 +11,51 @@ from pipeline.formats.ifs_file import MAX_MAPS
 MEMORY_BOUND_MB = 300
 
 
-def test_the_largest_accepted_map_count_stays_within_the_memory_bound():
-    # A grid of MAX_MAPS small squares, morphed into a slightly shrunk copy: the map pairing
-    # (an assignment over MAX_MAPS^2 costs) and certified connectedness of a batch of IFS.
-    code = textwrap.dedent(f"""
-        import math
-        import numpy as np
-        from pipeline.maths.connectivity import connected_batch
-        from pipeline.maths.ifs import IFS, default_weights
-        from pipeline.maths.morph import build_morph
-        n = {MAX_MAPS}
-        k = math.ceil(math.sqrt(n))
-        angle = 0.3 * np.sin(np.arange(n))
-        c, s = np.cos(angle) * 1.05 / k, np.sin(angle) * 1.05 / k
-        linear = np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
-        shift = np.stack([np.arange(n) % k, np.arange(n) // k], -1) / k
-        a = IFS("a", linear, shift, default_weights(linear))
-        b = IFS("b", linear * 0.9, shift * 0.97, default_weights(linear))
-        family = build_morph(a, b)
-        u = np.array([0.0, 1.0, 0.0, 1.0])
-        verdict = connected_batch(family.linear(u), family.translation(u[::-1]))
-        # VmHWM, not ru_maxrss: on Linux a child keeps its parent's high-water mark.
-        peak = next(line for line in open("/proc/self/status") if line.startswith("VmHWM"))
-        print(verdict.tolist(), int(peak.split()[1]) // 1024)
-    """)
+_GRID_MORPH = """
+    import math
+    import numpy as np
+    from pipeline.maths.connectivity import connected_batch
+    from pipeline.maths.ifs import IFS, default_weights
+    from pipeline.maths.morph import build_morph
+    n = {n}
+    k = math.ceil(math.sqrt(n))
+    angle = 0.3 * np.sin(np.arange(n))
+    c, s = np.cos(angle) * 1.05 / k, np.sin(angle) * 1.05 / k
+    linear = np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
+    shift = np.stack([np.arange(n) % k, np.arange(n) // k], -1) / k
+    a = IFS("a", linear, shift, default_weights(linear))
+    b = IFS("b", linear * 0.9, shift * 0.97, default_weights(linear))
+    family = build_morph(a, b)
+    u = np.linspace(0.0, 1.0, {batch})
+    verdict = connected_batch(family.linear(u), family.translation(u[::-1]))
+    # VmHWM, not ru_maxrss: on Linux a child keeps its parent's high-water mark.
+    peak = next(line for line in open("/proc/self/status") if line.startswith("VmHWM"))
+    print(verdict.tolist(), int(peak.split()[1]) // 1024)
+"""
+
+
+def _grid_morph_peak(batch: int) -> tuple[list[bool], int]:
+    """A grid of MAX_MAPS small squares, morphed into a slightly shrunk copy: the map pairing
+    (an assignment over MAX_MAPS^2 costs) and certified connectedness of ``batch`` IFS of the
+    family, in a fresh process.  Returns the verdicts and the process's peak in MB."""
+    code = textwrap.dedent(_GRID_MORPH).format(n=MAX_MAPS, batch=batch)
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                             timeout=300, check=True)
     verdict, peak_mb = result.stdout.rsplit("]", 1)
-    assert verdict.startswith("[") and "True" in verdict
-    assert int(peak_mb) < MEMORY_BOUND_MB, f"peak {peak_mb.strip()} MB"
+    return [word.strip() == "True" for word in verdict.strip("[").split(",")], int(peak_mb)
+
+
+def test_the_largest_accepted_map_count_stays_within_the_memory_bound():
+    verdict, peak_mb = _grid_morph_peak(4)
+    assert any(verdict)
+    assert peak_mb < MEMORY_BOUND_MB, f"peak {peak_mb} MB"
+
+
+def test_a_larger_batch_of_many_maps_needs_no_more_memory():
+    # A correspondence search scores whole coarse grids of such IFS at once: the chunks keep
+    # the first round's children within the bound, so ten IFS cost what two do.  (Sized by
+    # candidate pairs alone, ten of them peaked about 110 MB higher than two.)
+    _, small = _grid_morph_peak(2)
+    verdict, large = _grid_morph_peak(10)
+    assert all(verdict)
+    assert large < small + 40, f"10 IFS peaked at {large} MB, 2 at {small} MB"

@@ -30,4 +30,6 @@ def contact_sheet(images: list[Path], sheet: Path, *, columns: int, gap: int = 4
         r, c = divmod(k, columns)
         y, x = gap + r * (height + gap), gap + c * (width + gap)
         canvas[y:y + height, x:x + width] = tile[:height, :width]
-    write_image(sheet, canvas)
+    # zlib level 1: half the time of the default 6 (0.4 s against 0.8 s for 24 cloud frames),
+    # for a file about 40% larger; the sheet is made after the last frame, beside ffmpeg.
+    write_image(sheet, canvas, compression=1)

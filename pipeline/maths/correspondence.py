@@ -29,7 +29,7 @@ from .connectivity import connected_batch
 from .ifs import IFS
 from .morph import build_morph, map_cost
 from .parallel import interleaved_map, usable_cores
-from .path import route_width
+from .path import load_route_tools, route_width
 from .sequence import (Pairing, all_pairings, extend_chain, geometric_pairing, padded,
                        pairing_cost)
 
@@ -185,6 +185,7 @@ def choose_pairing(keyframes: list[IFS], history: np.ndarray, k: int, *, closing
     else:
         costs = [pairing_cost(cost, c) for c in candidates]
     scored: list[ScoredPairing] = []
+    load_route_tools()                  # before the workers fork, not in each of them
     start, size = 0, max(2, min(_BATCH, usable_cores()))
     while start < len(candidates):
         batch = candidates[start:start + size]

@@ -29,7 +29,8 @@ from .locus import Locus
 
 __all__ = ["PlannedPath", "Route", "plan_path", "plan_route", "ease_in_out", "ROUTES",
            "END_RADIUS", "MAX_DETOUR", "node_clearance", "point_clearance", "near_ends",
-           "widest_bottleneck", "route_width", "polyline_length", "along_polyline"]
+           "widest_bottleneck", "route_width", "load_route_tools", "polyline_length",
+           "along_polyline"]
 
 ROUTES = ("roomy", "shortest")
 # Frames within this (u, v) distance of a segment's end do not count towards its bottleneck.
@@ -303,6 +304,16 @@ def _node_values(connected: np.ndarray, clearance: np.ndarray) -> np.ndarray:
     vv, uu = np.meshgrid(np.linspace(0, 1, rows), np.linspace(0, 1, cols), indexing="ij")
     value = np.where(near_ends(uu, vv), np.inf, clearance)
     return np.where(connected, value, -1.0)
+
+
+def load_route_tools() -> None:
+    """Import what `route_width` needs (scipy.ndimage) in this process now.
+
+    A process about to fork workers that score routes then imports it once, rather than once
+    in every worker of every pool: 0.3 to 0.4 s of CPU each, which was most of the
+    correspondence search of a five-map film.
+    """
+    import scipy.ndimage  # noqa: F401
 
 
 def _ends_joined(mask: np.ndarray) -> bool:

@@ -6,9 +6,9 @@ geometry alone (`pipeline.maths.sequence.geometric_pairing`) moves each piece th
 says nothing about whether the in-between shapes stay connected.  Here every pairing of a
 segment (all of them when the larger side has at most ``ENUMERATE_UP_TO`` maps; beyond, the
 geometric one and its ``FEW`` cheapest single swaps) gets a coarse ``COARSE`` x ``COARSE``
-locus (never finer than the film's own locus grid), and its *width* is the bottleneck of the widest connected route across it
-(`pipeline.maths.path.route_width`: negative when no connected route exists, infinite when no
-cell is disconnected).  The widest wins; ties go to the lower geometric cost (`map_cost`), so
+locus (or the film's own grid, if that is coarser), and its *width* is the bottleneck of the
+widest connected route across it (`pipeline.maths.path.route_width`: negative when no
+connected route exists, infinite when no cell is disconnected).  The widest wins; ties go to the lower geometric cost (`map_cost`), so
 where connectedness does not decide, the choice is the geometric one.
 
 Candidates are scored in order of cost, and the search stops at the first whose coarse locus
@@ -106,21 +106,21 @@ def _candidates(current: IFS, target: IFS, cost: np.ndarray) -> tuple[list[Pairi
         return found, len(found)
     best = geometric_pairing(current, target, cost)
     found = {tuple(best)}
-    swap_costs = _swap_costs(cost, best) if p >= n else None
+    costs = {tuple(best): pairing_cost(cost, best)}
+    # Where each position is in one pair, every swap's cost at once (the same sums).
+    swap_costs = iter(_swap_costs(cost, best)) if p >= n else None
     # Its single swaps: exchange the partners of two pairs.
-    costs = {}
-    index = 0
     for a in range(len(best)):
         for b in range(a + 1, len(best)):
             (i, j), (i2, j2) = best[a], best[b]
             swapped = best[:a] + [(i, j2)] + best[a + 1:b] + [(i2, j)] + best[b + 1:]
             key = tuple(sorted(swapped))
             found.add(key)
-            if swap_costs is not None:
-                costs[key] = swap_costs[index]
-            index += 1
-    costs[tuple(best)] = pairing_cost(cost, best)
-    ranked = sorted(found, key=lambda c: costs[c] if c in costs else pairing_cost(cost, list(c)))
+            value = next(swap_costs) if swap_costs is not None else None
+            if key not in costs:
+                costs[key] = pairing_cost(cost, list(key)) if value is None else value
+    # The set's order breaks ties, as it always has.
+    ranked = sorted(found, key=costs.__getitem__)
     return [list(c) for c in ranked[:FEW + 1]], len(found)
 
 

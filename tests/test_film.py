@@ -16,6 +16,8 @@ from pipeline.formats.config import load_config
 from pipeline.formats.errors import InputError
 from pipeline.formats.ifs_file import load_ifs
 from pipeline.formats.ply import read_ply
+from pipeline.maths.ifs import fixed_point
+from pipeline.maths.pacing import corresponding_points
 from pipeline.maths.path import MAX_DETOUR, near_ends
 
 from .conftest import REPO
@@ -242,3 +244,29 @@ def test_a_loops_closing_correspondence_must_follow_from_the_others(write, tmp_p
                          correspondence=[[0, 1, 2], [1, 2, 0]])
     with pytest.raises(InputError, match=r"correspondence\[1\]: in a loop the closing segment"):
         Pipeline(config, tmp_path, quiet=True).update("correspondence")
+
+
+def test_corresponding_points_of_3d_ifs_are_einsums_to_the_bit():
+    # The 3-D pacing loop spells einsum's sums out for speed; it must be einsum's arithmetic
+    # exactly, or the frames of a 3-D film would move when it changed.
+    rng = np.random.default_rng(7)
+    m, n, chains, burn_in, steps = 9, 6, 128, 24, 2
+    linear = rng.uniform(-0.6, 0.6, (m, n, 3, 3)) * 10.0 ** rng.integers(-2, 1, (m, n, 3, 3))
+    translation = rng.uniform(-2, 2, (m, n, 3))
+    cumulative = np.cumsum(rng.uniform(0.1, 1, n))
+    cumulative /= cumulative[-1]
+    got = corresponding_points(linear, translation, cumulative, rng=np.random.default_rng(3),
+                               chains=chains, steps=steps, burn_in=burn_in)
+    draws = np.random.default_rng(3).random((burn_in + steps, chains))
+    choice = np.minimum(np.searchsorted(cumulative, draws, side="right"), n - 1)
+    x = np.broadcast_to(fixed_point(linear[:, 0], translation[:, 0])[:, None],
+                        (m, chains, 3)).copy()
+    expected = []
+    for step in range(burn_in + steps):
+        k = choice[step]
+        x = np.einsum("mcij,mcj->mci", linear[:, k], x) + translation[:, k]
+        if step >= burn_in:
+            expected.append(x)
+    expected = np.stack(expected, axis=1).reshape(m, steps * chains, 3)
+    assert got.shape == expected.shape
+    assert np.array_equal(got.view(np.int64), expected.view(np.int64))

@@ -76,6 +76,21 @@ def corresponding_points(linear: np.ndarray, translation: np.ndarray, cumulative
                 out[:, step - burn_in, :, 0] = px
                 out[:, step - burn_in, :, 1] = py
         return out.reshape(M, steps * chains, n)
+    if n == 3:
+        # 3-D: einsum's own arithmetic, spelled out, five times faster.  For a row of three
+        # products einsum adds (p0 + p2) + p1 to its zeroed output (see
+        # pipeline.maths.chaos), then the translation is added: the same bits.
+        rows = [[np.ascontiguousarray(linear[:, :, i, j]) for j in range(3)] for i in range(3)]
+        shift = [np.ascontiguousarray(translation[..., i]) for i in range(3)]
+        p = [x[..., 0], x[..., 1], x[..., 2]]
+        for step in range(burn_in + steps):
+            k = choice[step]
+            p = [(0.0 + ((a[:, k] * p[0] + c[:, k] * p[2]) + b[:, k] * p[1])) + e[:, k]
+                 for (a, b, c), e in zip(rows, shift)]
+            if step >= burn_in:
+                for i in range(3):
+                    out[:, step - burn_in, :, i] = p[i]
+        return out.reshape(M, steps * chains, n)
     for step in range(burn_in + steps):
         k = choice[step]
         x = np.einsum("mcij,mcj->mci", linear[:, k], x) + translation[:, k]

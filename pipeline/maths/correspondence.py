@@ -61,19 +61,28 @@ class Choice:
     """How many pairings there were."""
 
 
-def _coarse_locus(start: IFS, end: IFS, tolerance: float, extra_turns: int,
-                  size: int) -> np.ndarray:
-    family = build_morph(start, end, correspondence=list(range(start.n_maps)),
-                         extra_turns=extra_turns)
+def _coarse_loci(ends: list[tuple[IFS, IFS]], tolerance: float, extra_turns: int,
+                 size: int) -> np.ndarray:
+    """The size x size coarse loci, [v, u], of the segments ``ends``, as one batch.
+
+    The verdicts do not depend on how a batch is made up (each IFS is decided on its own), and
+    one call of the certificate for all of them pays numpy's per-call cost once rather than
+    once per candidate.
+    """
     grid = np.linspace(0.0, 1.0, size)
-    linear, translation = family.linear(grid), family.translation(grid)
     shape = (size, size)
-    batch_linear = np.broadcast_to(linear[None], shape + linear.shape[1:])
-    batch_translation = np.broadcast_to(translation[:, None], shape + translation.shape[1:])
-    verdict = connected_batch(batch_linear.reshape((-1,) + linear.shape[1:]),
-                              batch_translation.reshape((-1,) + translation.shape[1:]),
+    linears, translations = [], []
+    for start, end in ends:
+        family = build_morph(start, end, correspondence=list(range(start.n_maps)),
+                             extra_turns=extra_turns)
+        linear, translation = family.linear(grid), family.translation(grid)
+        linears.append(np.broadcast_to(linear[None], shape + linear.shape[1:])
+                       .reshape((-1,) + linear.shape[1:]))
+        translations.append(np.broadcast_to(translation[:, None], shape + translation.shape[1:])
+                            .reshape((-1,) + translation.shape[1:]))
+    verdict = connected_batch(np.concatenate(linears), np.concatenate(translations),
                               tolerance=tolerance)
-    return verdict.reshape(shape)                     # [v, u]
+    return verdict.reshape((len(ends),) + shape)
 
 
 def _segment_ends(keyframes: list[IFS], history: np.ndarray, k: int, pairing: Pairing,
@@ -88,14 +97,14 @@ def _segment_ends(keyframes: list[IFS], history: np.ndarray, k: int, pairing: Pa
 
 def _score(share: np.ndarray, keyframes, history, k, pairings, closing, tolerance,
            extra_turns, size) -> list[tuple[float, float]]:
+    ends = [_segment_ends(keyframes, history, k, pairings[index], closing) for index in share]
+    loci = iter(_coarse_loci([pair for pairs in ends for pair in pairs], tolerance, extra_turns,
+                             size))
     scores = []
-    for index in share:
-        widths, shares = [], []
-        for start, end in _segment_ends(keyframes, history, k, pairings[index], closing):
-            connected = _coarse_locus(start, end, tolerance, extra_turns, size)
-            widths.append(route_width(connected))
-            shares.append(float(connected.mean()))
-        scores.append((min(widths), min(shares)))
+    for pairs in ends:
+        connected = [next(loci) for _ in pairs]
+        scores.append((min(route_width(c) for c in connected),
+                       min(float(c.mean()) for c in connected)))
     return scores
 
 

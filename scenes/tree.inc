@@ -137,19 +137,18 @@ plane {
   #declare Tr_K = Tr_K + 1;
 #end
 
-// Trunk-like pieces (role < 1) are drawn with thicker spheres.  The data
-// refer to PointRadius by name, so for each such piece the data are read
-// once at that piece's radius and only that piece is kept; then they are
-// read again at the crown radius for the rest.  At most TreeMaxTrunks
-// pieces (those with the smallest roles) are thickened, which bounds the
-// extra parse time (about 0.1 s per pass for 30k spheres).
+// Trunk-like pieces (role < 1) are drawn with thicker spheres: at most
+// TreeMaxTrunks pieces (those with the smallest roles) get a trunk radius.
+// The data file sets PointRadius to PieceRadius[k] before the spheres of
+// piece k, so one reading of it gives every piece its own radius.
 #ifndef (TreeMaxTrunks) #declare TreeMaxTrunks = 2; #end
 #declare Tr_TrunkR = IFS_VisibleRadius(Tr_Radius * TreeTrunkScale, TreeMargin, TreeTrunkPixels);
-#declare Tr_Thick = array[max(Tr_Count, 1)];
 #declare Tr_IsThick = array[max(Tr_Count, 1)];
+#declare PieceRadius = array[max(MapCount, Tr_Count, 1)];
 #declare Tr_K = 0;
-#while (Tr_K < Tr_Count)
-  #declare Tr_IsThick[Tr_K] = 0;
+#while (Tr_K < dimension_size(PieceRadius, 1))
+  #if (Tr_K < Tr_Count) #declare Tr_IsThick[Tr_K] = 0; #end
+  #declare PieceRadius[Tr_K] = Tr_Radius;
   #declare Tr_K = Tr_K + 1;
 #end
 #declare Tr_Pass = 0;
@@ -168,28 +167,18 @@ plane {
     #declare Tr_K = Tr_K + 1;
   #end
   #if (Tr_Pick >= 0)
-    #declare PointRadius = Tr_TrunkR + (Tr_Radius - Tr_TrunkR) * Tr_Role[Tr_Pick];
-    #include DataFile
-    #if (Tr_Pick < dimension_size(PieceSize, 1))
-      #if (PieceSize[Tr_Pick] > 0)
-        #declare Tr_Thick[Tr_Pick] = Piece[Tr_Pick];
-        #declare Tr_IsThick[Tr_Pick] = 1;
-      #else
-        #declare Tr_IsThick[Tr_Pick] = 2;   // empty: nothing to keep
-      #end
-    #else
-      #declare Tr_IsThick[Tr_Pick] = 2;
-    #end
-    #undef Piece
-    #undef PieceSize
+    #declare PieceRadius[Tr_Pick] = Tr_TrunkR + (Tr_Radius - Tr_TrunkR) * Tr_Role[Tr_Pick];
+    #declare Tr_IsThick[Tr_Pick] = 1;
     #declare Tr_Pass = Tr_Pass + 1;
   #else
     #declare Tr_Pass = TreeMaxTrunks;
   #end
 #end
 
-#declare PointRadius = Tr_Radius;
+#declare PointRadius = Tr_Radius;    // for data that do not read PieceRadius
 #include DataFile
+#undef PieceRadius
+#declare PointRadius = Tr_Radius;
 
 // Bark and leaves share one texture whose colour C already blends between
 // them by role; the dappled variation is finer and stronger on bark.
@@ -221,11 +210,7 @@ plane {
     #local Tr_Leaf = IFS_AutumnColor(Tr_K, Tr_Count) * (1 - Tr_Treeness)
                    + IFS_GreenColor(Tr_K, Tr_Count) * Tr_Treeness;
     #local Tr_C = IFS_BarkColor * (1 - Tr_Role[Tr_K]) + Tr_Leaf * Tr_Role[Tr_K];
-    #if (Tr_IsThick[Tr_K] = 1)
-      object { Tr_Thick[Tr_K] Tr_Texture(Tr_C, Tr_Role[Tr_K]) }
-    #else
-      object { Piece[Tr_K] Tr_Texture(Tr_C, Tr_Role[Tr_K]) }
-    #end
+    object { Piece[Tr_K] Tr_Texture(Tr_C, Tr_Role[Tr_K]) }
   #end
   #declare Tr_K = Tr_K + 1;
 #end

@@ -8,7 +8,8 @@ __all__ = ["spheres_inc"]
 
 
 def spheres_inc(records: np.ndarray, n_maps: int, dimension: int = 2) -> str:
-    """The frame's points as one union of spheres per map (``Piece[k]``), radius PointRadius."""
+    """The frame's points as one union of spheres per map (``Piece[k]``), radius PointRadius
+    (``PieceRadius[k]`` where the style declares that array)."""
     sizes = np.bincount(records["map"], minlength=n_maps)[:n_maps]
     parts = [f"#declare PieceSize = array[{n_maps}] {{" + ", ".join(map(str, sizes)) + "};",
              f"#declare Piece = array[{n_maps}];"]
@@ -22,5 +23,9 @@ def spheres_inc(records: np.ndarray, n_maps: int, dimension: int = 2) -> str:
         mine = records[records["map"] == k]
         coords = np.stack([mine[a] for a in axes], axis=1).astype(np.float64)
         body = (template * len(coords)) % tuple(coords.ravel().tolist())
+        # A style may give each piece its own radius (tree.inc: thicker trunks), read here
+        # rather than by parsing the whole file once per radius.
+        parts.append(f"#ifdef (PieceRadius) #if ({k} < dimension_size(PieceRadius, 1)) "
+                     f"#declare PointRadius = PieceRadius[{k}]; #end #end")
         parts.append(f"#declare Piece[{k}] = union {{\n{body}}};")
     return "\n".join(parts) + "\n"

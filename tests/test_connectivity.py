@@ -224,10 +224,20 @@ def test_chunking_and_eviction_do_not_change_verdicts(monkeypatch):
     linear = np.stack([c[0] for c in cases])
     translation = np.stack([c[1] for c in cases])
     expected = connected_batch(linear, translation)
-    # Tiny chunks, and a memory bound so low that chunks shed IFS to be redone later.
+    # Tiny chunks, and a memory bound so low that chunks shed IFS to be redone later (a chunk
+    # holds IFS whose first children fit the bound: two 4-map IFS at 60).
     monkeypatch.setattr(connectivity, "_CHUNK", 3)
-    monkeypatch.setattr(connectivity, "_MAX_LIVE", 40)
+    monkeypatch.setattr(connectivity, "_MAX_LIVE", 60)
+    evicted = []
+    solve = connectivity._solve_chunk
+
+    def counting(*args):
+        result = solve(*args)
+        evicted.append(int(result[2].sum()))
+        return result
+    monkeypatch.setattr(connectivity, "_solve_chunk", counting)
     np.testing.assert_array_equal(connected_batch(linear, translation), expected)
+    assert sum(evicted) > 0, "nothing was evicted: the test no longer tests eviction"
 
 
 def test_candidate_cap_resolves_as_meeting(monkeypatch):

@@ -60,9 +60,10 @@ forgotten and decides nothing.
 
 *Vectorisation.*  Candidates of all IFS and pairs live in flat arrays (composite maps, centers,
 norms) tagged by a group index (IFS, pair), so a whole grid advances round by round with a
-fixed number of numpy calls; the batch is cut into chunks of ``_CHUNK`` IFS, and when a chunk's
-open candidates would exceed ``_MAX_LIVE`` (memory), half of its unresolved IFS are dropped and
-redone in a later, smaller chunk.  Every IFS is computed independently of the others, so the
+fixed number of numpy calls; the batch is cut into chunks of at most ``_CHUNK`` IFS (fewer
+when there are many maps, down to one), and when a chunk's open candidates would exceed
+``_MAX_LIVE`` (memory), half of its unresolved IFS are dropped and redone in a later, smaller
+chunk.  Every IFS is computed independently of the others, so the
 verdicts do not depend on how a batch is composed or cut.
 
 Error and certification
@@ -762,9 +763,10 @@ def _run(linear: np.ndarray, translation: np.ndarray, tolerance: float,
 
     # Each IFS starts with one candidate per pair of maps, and the first split gives each
     # candidate n_maps children: fewer IFS a chunk when there are many maps, so that the first
-    # round's children fit within _MAX_LIVE.  (Sized by candidates alone, a chunk of a 255-map
-    # grid started 255 times over the bound and spent its first rounds evicting: twice the
-    # time and three times the memory.)
+    # round's children fit within _MAX_LIVE where one IFS's can (from about 160 maps even one
+    # IFS's exceed it, and the _MAX_CHILDREN slices bound the memory).  Sized by candidates
+    # alone, a chunk of a 255-map grid started 255 times over the bound and spent its first
+    # rounds evicting: twice the time and three times the memory.
     chunk = max(1, min(_CHUNK, _MAX_LIVE // (n_pairs * n_maps)))
     queue = [np.arange(start, min(start + chunk, bsz)) for start in range(0, bsz, chunk)]
     while queue:

@@ -8,8 +8,9 @@ segment (all of them when the larger side has at most ``ENUMERATE_UP_TO`` maps; 
 geometric one and its ``FEW`` cheapest single swaps) gets a coarse ``COARSE`` x ``COARSE``
 locus (or the film's own grid, if that is coarser), and its *width* is the bottleneck of the
 widest connected route across it (`pipeline.maths.path.route_width`: negative when no
-connected route exists, infinite when no cell is disconnected).  The widest wins; ties go to the lower geometric cost (`map_cost`), so
-where connectedness does not decide, the choice is the geometric one.
+connected route exists, infinite when no cell is disconnected).  The widest wins; ties go to
+the lower geometric cost (`map_cost`), so where connectedness does not decide, the choice is
+the geometric one.
 
 Candidates are scored in order of cost, and the search stops at the first whose coarse locus
 is connected everywhere: nothing can be wider, and everything after it costs more.
@@ -40,6 +41,8 @@ ENUMERATE_UP_TO = 6
 FEW = 12
 # Candidates scored per batch: the search can stop after any batch.
 _BATCH = 24
+# Cells times maps certified in one call by a scoring worker (a few MB of coefficients).
+_BATCH_MAP_CELLS = 1 << 16
 
 
 @dataclass(frozen=True)
@@ -98,8 +101,13 @@ def _segment_ends(keyframes: list[IFS], history: np.ndarray, k: int, pairing: Pa
 def _score(share: np.ndarray, keyframes, history, k, pairings, closing, tolerance,
            extra_turns, size) -> list[tuple[float, float]]:
     ends = [_segment_ends(keyframes, history, k, pairings[index], closing) for index in share]
-    loci = iter(_coarse_loci([pair for pairs in ends for pair in pairs], tolerance, extra_turns,
-                             size))
+    flat = [pair for pairs in ends for pair in pairs]
+    # As many loci a batch as keep its coefficients small (one at a time for hundreds of maps,
+    # where the certificate works one IFS at a time anyway).
+    per_batch = max(1, _BATCH_MAP_CELLS // (size * size * flat[0][0].n_maps))
+    loci = (locus for start in range(0, len(flat), per_batch)
+            for locus in _coarse_loci(flat[start:start + per_batch], tolerance, extra_turns,
+                                      size))
     scores = []
     for pairs in ends:
         connected = [next(loci) for _ in pairs]
@@ -125,9 +133,11 @@ def _candidates(current: IFS, target: IFS, cost: np.ndarray) -> tuple[list[Pairi
             swapped = best[:a] + [(i, j2)] + best[a + 1:b] + [(i2, j)] + best[b + 1:]
             key = tuple(sorted(swapped))
             found.add(key)
-            value = next(swap_costs) if swap_costs is not None else None
-            if key not in costs:
-                costs[key] = pairing_cost(cost, list(key)) if value is None else value
+            if swap_costs is not None:
+                value = next(swap_costs)            # one per swap, duplicates included
+                costs.setdefault(key, value)
+            elif key not in costs:
+                costs[key] = pairing_cost(cost, list(key))
     # The set's order breaks ties, as it always has.
     ranked = sorted(found, key=costs.__getitem__)
     return [list(c) for c in ranked[:FEW + 1]], len(found)

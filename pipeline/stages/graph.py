@@ -62,6 +62,8 @@ STAGES: tuple[Stage, ...] = (
     Stage("correspondence", "choose which map becomes which, segment by segment "
           "(correspondence.json)",
           run="pipeline.stages.correspondence:compute_correspondence",
+          # locus.resolution: the candidates are scored on min(13, resolution) cells a side
+          # (a change above 13 also reruns the search, the price of a plain key).
           config=("keyframes", "loop", "correspondence", "extra_turns", "locus.tolerance",
                   "locus.resolution"),
           writes=("correspondence.json",)),

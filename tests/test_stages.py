@@ -118,6 +118,23 @@ def test_editing_a_stages_code_makes_it_and_what_follows_stale(tmp_path, module,
     assert changed == stale
 
 
+def test_a_stage_knows_what_the_update_goes_on_to(tmp_path, monkeypatch):
+    # The path stage loads the compiled chaos game only when the points follow in this process.
+    import pipeline.stages.locus as locus_stage
+    seen = []
+    original = locus_stage.compute_locus
+
+    def recording(run):
+        seen.append((run.goes_on_to("locus"), run.goes_on_to("points"),
+                     run.goes_on_to("preview")))
+        original(run)
+    monkeypatch.setattr(locus_stage, "compute_locus", recording)
+    config = load_config(CONFIG)
+    Pipeline(config, tmp_path / "a", quiet=True).update("locus")
+    Pipeline(config, tmp_path / "b", quiet=True).update("points")
+    assert seen == [(True, False, False), (True, True, False)]
+
+
 @pytest.mark.slow
 def test_a_missing_output_makes_its_stage_run_again(tmp_path):
     out = tmp_path / "out"

@@ -26,7 +26,7 @@ from ..formats.workspace import Workspace
 from ..formats.correspondence_json import read_pairings
 from ..maths.sequence import Sequence, build_sequence
 from ..maths.parallel import usable_cores
-from ..stages.graph import FRAME_STAGE, Stage, stage
+from ..stages.graph import FRAME_STAGE, Stage, stage, upstream
 from ..tools.children import stop_requested
 from ..tools.povray import FrameJob, frame_job
 from .frames import default_workers, render_local
@@ -129,6 +129,12 @@ class Pipeline:
                 write_atomic(self.ws.stamp(name), want)
         if failures and not (unwinding or stopping):
             raise StageFailed(failures[0])
+
+    def goes_on_to(self, name: str) -> bool:
+        """Whether this process's update will bring stage ``name`` up to date: it is what
+        was asked for or comes before it."""
+        return self._goal is not None and (
+            name == self._goal or name in {s.name for s in upstream(self._goal)})
 
     @property
     def sequence(self) -> Sequence:

@@ -2,7 +2,9 @@
 
 ``pipeline.maths.ifs.chaos_game`` runs here for 1- to 4-D IFS once a call of
 ``COMPILED_MIN_POINTS`` points (or ``load_compiled_chaos_game``) has loaded the kernels, so
-commands that never play a large chaos game never load numba.  They are compiled once per
+commands that never play a large chaos game never load numba; so does the pacing's game of many
+2- or 3-D IFS with one set of draws (``run_family``, ``pipeline.maths.pacing``) once they are
+loaded.  They are compiled once per
 checkout and cached next to this file (``cache=True``, numba's ``__pycache__``); a process that
 loads them before forking hands the compiled code to its workers.
 
@@ -29,7 +31,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["load", "run_chaos_game"]
+__all__ = ["load", "run_chaos_game", "run_family"]
 
 # Doubles drawn per block: 512 KB, in cache while the kernel reads them.
 _BLOCK_DRAWS = 1 << 16
@@ -225,3 +227,30 @@ def run_chaos_game(linear: np.ndarray, translation: np.ndarray, cumulative: np.n
                       row - burn_in)
         row += rows
     return points, maps
+
+
+def run_family(linear: np.ndarray, translation: np.ndarray, cumulative: np.ndarray,
+               start: np.ndarray, draws: np.ndarray, *, burn_in: int) -> np.ndarray:
+    """The chaos game of M 2- or 3-D IFS with the same ``draws`` (rows, chains).
+
+    ``linear`` (M, N, n, n) and ``translation`` (M, N, n) are the IFS, ``start`` (M, n) each
+    one's start for all its chains, ``cumulative`` as for :func:`run_chaos_game`.  Returns
+    points (M, (rows - burn_in) * chains, n), row-major in (step, chain) for each IFS: the
+    same kernels, so each IFS gets the numpy arithmetic's points to the bit.
+    """
+    load()
+    M, n_maps, n = translation.shape
+    rows, chains = draws.shape
+    draws = np.ascontiguousarray(draws, dtype=np.float64)
+    cumulative = np.ascontiguousarray(cumulative, dtype=np.float64)
+    coefficients = np.empty((M, n_maps, n * n + n))
+    coefficients[..., :n * n] = linear.reshape(M, n_maps, n * n)
+    coefficients[..., n * n:] = translation
+    points = np.empty((M, (rows - burn_in) * chains, n))
+    maps = np.empty((rows - burn_in) * chains, dtype=np.uint8)   # the same for every IFS
+    state = np.empty((chains, n))
+    kernel = _block_2d if n == 2 else _block_3d
+    for m in range(M):
+        state[:] = start[m]
+        kernel(draws, cumulative, coefficients[m], state, points[m], maps, -burn_in)
+    return points

@@ -19,6 +19,8 @@ __all__ = [
     "fixed_point",
     "chaos_game",
     "load_compiled_chaos_game",
+    "compiled_chaos_game_loaded",
+    "compiled_choice_applies",
     "attractor_bbox",
 ]
 
@@ -136,11 +138,23 @@ def _compiled_applies(ifs: IFS, n_points: int, burn_in: int, cumulative: np.ndar
     """Whether the compiled loop reproduces the numpy version for this call exactly."""
     return (n_points > 0 and burn_in >= 0 and isinstance(rng, np.random.Generator)
             and ifs.dimension in (1, 2, 3, 4)
-            and 1 <= ifs.n_maps <= 256 and len(cumulative) == ifs.n_maps
-            and all(a.dtype == np.float64 for a in (ifs.linear, ifs.translation, cumulative))
+            and compiled_choice_applies(cumulative, ifs.n_maps)
+            and all(a.dtype == np.float64 for a in (ifs.linear, ifs.translation)))
+
+
+def compiled_choice_applies(cumulative: np.ndarray, n_maps: int) -> bool:
+    """Whether the compiled loop's choice of a map from a draw is numpy's
+    ``min(searchsorted(cumulative, u, side="right"), n_maps - 1)`` for these weights."""
+    return (1 <= n_maps <= 256 and len(cumulative) == n_maps
+            and cumulative.dtype == np.float64
             # searchsorted is a count of the entries <= u only on a sorted array
             and bool(np.all(np.isfinite(cumulative)))
             and bool(np.all(cumulative[1:-1] >= cumulative[:-2])))
+
+
+def compiled_chaos_game_loaded() -> bool:
+    """Whether this process has loaded the compiled loop (then it serves every call)."""
+    return _compiled_loop is not None
 
 
 def _chaos_game_numpy(ifs: IFS, n_points: int, *, rng: np.random.Generator,

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .ifs import fixed_point
+from .ifs import compiled_chaos_game_loaded, compiled_choice_applies, fixed_point
 
 __all__ = ["corresponding_points", "mean_displacement", "place_frames", "FramePlacement",
            "ramp_steps", "PACINGS"]
@@ -57,9 +57,16 @@ def corresponding_points(linear: np.ndarray, translation: np.ndarray, cumulative
     of its map 0), so points of nearby IFS lie close together.
     """
     M, N, n = translation.shape
-    x = np.broadcast_to(fixed_point(linear[:, 0], translation[:, 0])[:, None],
-                        (M, chains, n)).copy()
+    start = fixed_point(linear[:, 0], translation[:, 0])
     draws = rng.random((burn_in + steps, chains))
+    if (n in (2, 3) and M > 0 and compiled_chaos_game_loaded()
+            and compiled_choice_applies(cumulative, N)
+            and linear.dtype == translation.dtype == np.float64):
+        # The same arithmetic compiled, once a process has loaded the chaos game's kernels
+        # (the film's points need them anyway): the points below to the bit, many times faster.
+        from .chaos import run_family
+        return run_family(linear, translation, cumulative, start, draws, burn_in=burn_in)
+    x = np.broadcast_to(start[:, None], (M, chains, n)).copy()
     choice = np.minimum(np.searchsorted(cumulative, draws, side="right"), N - 1)
     out = np.empty((M, steps, chains, n))
     if n == 2:

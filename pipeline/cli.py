@@ -138,7 +138,9 @@ def _run(args: argparse.Namespace) -> int:
         return 0
     if args.command == "plan":
         return _plan(config, args.output, args.makefile, args.jobs)
+    from .engine.allocator import keep_freed_memory
     from .engine.runner import Pipeline
+    keep_freed_memory()          # before the stages' arrays, and the workers they fork
     pipeline = Pipeline(config, args.output)
     if args.command == "slurm":
         return _slurm(pipeline, args)

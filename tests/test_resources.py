@@ -14,6 +14,8 @@ MEMORY_BOUND_MB = 300
 _GRID_MORPH = """
     import math
     import numpy as np
+    from pipeline.engine.allocator import keep_freed_memory
+    keep_freed_memory()              # as the command line does
     from pipeline.maths.connectivity import connected_batch
     from pipeline.maths.ifs import IFS, default_weights
     from pipeline.maths.morph import build_morph
@@ -60,3 +62,35 @@ def test_a_larger_batch_of_many_maps_needs_no_more_memory():
     verdict, large = _grid_morph_peak(10)
     assert any(verdict)
     assert large < small + 40, f"10 IFS peaked at {large} MB, 2 at {small} MB"
+
+
+_REUSE = """
+    import resource, sys
+    import numpy as np
+    from pipeline.engine.allocator import keep_freed_memory
+    kept = keep_freed_memory() if sys.argv[1] == "keep" else None
+    def step():                      # six arrays of 4 MB alive at once, then freed
+        arrays = [np.ones(1 << 19) for _ in range(6)]
+        return sum(float(a.sum()) for a in arrays)
+    step()                           # the heap grows once
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+    for _ in range(10):
+        step()
+    print(kept, resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)
+"""
+
+
+def _page_faults(mode: str) -> tuple[str, int]:
+    result = subprocess.run([sys.executable, "-c", textwrap.dedent(_REUSE), mode],
+                            capture_output=True, text=True, timeout=60, check=True)
+    kept, faults = result.stdout.split()
+    return kept, int(faults)
+
+
+def test_freed_arrays_are_reused_without_faulting_their_pages_in_again():
+    # 60 arrays of 4 MB (1,024 pages each): memory given back to the kernel faults every
+    # page in again, kept memory none of them.
+    kept, faults = _page_faults("keep")
+    assert kept == "True"
+    assert faults < 1000, faults
+    assert _page_faults("default")[1] > 10 * 1024   # what the default costs

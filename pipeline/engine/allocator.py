@@ -1,0 +1,38 @@
+"""Freed memory kept for reuse: the stages' numpy temporaries come from memory already mapped.
+
+A stage makes many short-lived arrays of a few MB (a cloud frame's density is 3 MB a step).
+glibc's malloc gives blocks that large their own mapping and unmaps them when freed, or trims
+the heap when the top is free, so the next one is mapped again and each of its pages faults
+and is zeroed by the kernel: half of a cloud frame's scene time was that (11 of 21 ms, 3,500
+page faults).  Blocks up to 32 MB are taken from the heap instead and the heap is not trimmed
+below 512 MB of free top, which keeps the process's resident memory at its high-water mark
+(the peak itself is unchanged).  The numbers computed are the same; only where they live.
+"""
+
+from __future__ import annotations
+
+import ctypes
+
+__all__ = ["keep_freed_memory"]
+
+# mallopt(3) parameters of glibc.
+_M_TRIM_THRESHOLD = -1
+_M_MMAP_THRESHOLD = -3
+# The largest mmap threshold glibc accepts on 64-bit systems (its DEFAULT_MMAP_THRESHOLD_MAX).
+_MMAP_THRESHOLD = 32 << 20
+_TRIM_THRESHOLD = 512 << 20
+
+
+def keep_freed_memory() -> bool:
+    """Tell the C library's malloc to keep freed memory (see the module); whether it took.
+
+    Only glibc has these settings; elsewhere nothing changes.
+    """
+    try:
+        mallopt = ctypes.CDLL(None).mallopt
+    except (OSError, AttributeError):
+        return False
+    mallopt.argtypes = [ctypes.c_int, ctypes.c_int]
+    mallopt.restype = ctypes.c_int
+    return bool(mallopt(_M_MMAP_THRESHOLD, _MMAP_THRESHOLD)) and bool(
+        mallopt(_M_TRIM_THRESHOLD, _TRIM_THRESHOLD))

@@ -71,3 +71,24 @@ def test_names_with_a_trailing_newline_are_refused(write):
                  f"final: {REPO}/configs/ifs/sierpinski.yaml\n")
     with pytest.raises(InputError, match="name: must be a plain identifier"):
         load_config(path)
+
+
+def test_the_exit_keeps_the_status_and_the_output_and_is_quiet_when_the_reader_leaves():
+    # The command's process ends at once once nothing else runs (pipeline/__main__.py): what
+    # it printed must all arrive, with its status, and a reader that stops early (`| head`)
+    # gets no traceback.
+    import subprocess
+    import sys
+    listed = subprocess.run([sys.executable, "-m", "pipeline", "stages"], cwd=REPO,
+                            capture_output=True, text=True)
+    assert listed.returncode == 0 and listed.stdout.rstrip().endswith("compute_preview")
+    assert len(listed.stdout.splitlines()) > 20
+    closed = subprocess.run([sys.executable, "-m", "pipeline", "stages"], cwd=REPO,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    assert closed.returncode == 0 and closed.stderr == ""
+    head = subprocess.run(f"{sys.executable} -m pipeline stages | head -1", shell=True,
+                          cwd=REPO, capture_output=True, text=True)
+    assert head.stdout.count("\n") == 1 and "Traceback" not in head.stderr, head.stderr
+    no_stdout = subprocess.run(f"{sys.executable} -m pipeline stages >&-", shell=True,
+                               cwd=REPO, capture_output=True, text=True)
+    assert no_stdout.returncode == 0 and "Traceback" not in no_stdout.stderr, no_stdout.stderr

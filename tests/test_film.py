@@ -275,19 +275,25 @@ def test_corresponding_points_of_3d_ifs_are_einsums_to_the_bit():
 @pytest.mark.parametrize("n", [2, 3])
 def test_the_compiled_pacing_game_is_numpys_to_the_bit(n, monkeypatch):
     # Once a film's process has loaded the chaos game's kernels, its pacing plays them; its
-    # frames must not move by a bit for it.  Sizes, zeros, weights and scales vary.
+    # frames must not move by a bit for it.  Sizes, zeros, weights (ties, zero weights, more
+    # maps than the kernels' linear scan) and scales vary.
+    from pipeline.maths import chaos
     from pipeline.maths import ifs as ifs_module
     rng = np.random.default_rng(n)
     cases = []
-    for trial in range(12):
-        m, maps = int(rng.integers(1, 40)), int(rng.integers(1, 9))
+    for trial in range(14):
+        m = int(rng.integers(1, 40))
+        maps = int(rng.integers(17, 40)) if trial % 4 == 3 else int(rng.integers(1, 9))
         linear = rng.uniform(-0.6, 0.6, (m, maps, n, n)) * 10.0 ** rng.integers(-3, 1, (m, maps, n, n))
         linear[..., 0, -1] *= trial % 3 != 0          # exact zeros: their products are +-0
-        cumulative = np.cumsum(rng.uniform(0.0, 1.0, maps))
+        weights = rng.uniform(0.0, 1.0, maps) * (rng.random(maps) > 0.3 * (trial % 2))
+        weights[0] += 0.1
+        cumulative = np.cumsum(weights)
         cumulative /= cumulative[-1]
-        cases.append((linear, rng.uniform(-2, 2, (m, maps, n)), cumulative,
-                      dict(chains=int(rng.integers(1, 300)), steps=int(rng.integers(1, 4)),
-                           burn_in=int(rng.integers(0, 30)))))
+        cumulative[-1] = 1.0
+        sizes = dict(chains=int(rng.integers(1, 300)) if trial else 1,
+                     steps=int(rng.integers(1, 4)), burn_in=int(rng.integers(0, 30)))
+        cases.append((linear, rng.uniform(-2, 2, (m, maps, n)), cumulative, sizes))
 
     def play():
         return [corresponding_points(linear, translation, cumulative,
@@ -296,7 +302,11 @@ def test_the_compiled_pacing_game_is_numpys_to_the_bit(n, monkeypatch):
     monkeypatch.setattr(ifs_module, "_compiled_loop", None)
     expected = play()
     ifs_module.load_compiled_chaos_game()
-    assert ifs_module.compiled_chaos_game_loaded()
-    for got, want in zip(play(), expected):
-        assert got.shape == want.shape
-        assert np.array_equal(got.view(np.int64), want.view(np.int64))
+    calls = []
+    compiled = chaos.run_family
+    monkeypatch.setattr(chaos, "run_family", lambda *a, **k: calls.append(1) or compiled(*a, **k))
+    got = play()
+    assert len(calls) == len(cases)                    # the compiled game played every case
+    for g, want in zip(got, expected):
+        assert g.shape == want.shape
+        assert np.array_equal(g.view(np.int64), want.view(np.int64))

@@ -1,8 +1,12 @@
 """Every accepted input completes within a stated memory bound: the largest map count."""
 
+import platform
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
+
+import pytest
 
 from pipeline.formats.ifs_file import MAX_MAPS
 
@@ -87,10 +91,19 @@ def _page_faults(mode: str) -> tuple[str, int]:
     return kept, int(faults)
 
 
+def _huge_pages_always() -> bool:
+    try:
+        return "[always]" in Path("/sys/kernel/mm/transparent_hugepage/enabled").read_text()
+    except OSError:
+        return False
+
+
+@pytest.mark.skipif(platform.libc_ver()[0] != "glibc", reason="mallopt is glibc's")
 def test_freed_arrays_are_reused_without_faulting_their_pages_in_again():
     # 60 arrays of 4 MB (1,024 pages each): memory given back to the kernel faults every
     # page in again, kept memory none of them.
     kept, faults = _page_faults("keep")
     assert kept == "True"
     assert faults < 1000, faults
-    assert _page_faults("default")[1] > 10 * 1024   # what the default costs
+    if not _huge_pages_always():        # with huge pages everywhere the default faults little
+        assert _page_faults("default")[1] > 10 * 1024   # what the default costs

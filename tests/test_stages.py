@@ -135,6 +135,33 @@ def test_a_stage_knows_what_the_update_goes_on_to(tmp_path, monkeypatch):
     assert seen == [(True, False, False), (True, True, False)]
 
 
+@pytest.mark.parametrize("goal, count, loads", [
+    ("path", 200_000, False),       # nothing after the path in this process
+    ("points", 200_000, True),      # 9 x 200,000 points: the points play the compiled game
+    ("points", 6000, False),        # 54,000 points: numpy's loop, no numba
+    ("preview", 6000, True),        # the preview renders with the compiled loops
+])
+def test_the_path_loads_the_compiled_game_only_for_what_follows_it(tmp_path, write, goal,
+                                                                   count, loads, monkeypatch):
+    import pipeline.stages.path as path_stage
+    loaded = []
+
+    class Loaded(Exception):
+        pass
+
+    def recording():
+        loaded.append(True)
+        raise Loaded          # the answer is known: the stages after it need not run
+    monkeypatch.setattr(path_stage, "load_compiled_chaos_game", recording)
+    text = CONFIG.read_text().replace("../../configs/", f"{REPO}/configs/")
+    config = load_config(write("c.yaml", text.replace("count: 6000", f"count: {count}")))
+    try:
+        Pipeline(config, tmp_path / "out", quiet=True).update(goal)
+    except Loaded:
+        pass
+    assert loaded == ([True] if loads else [])
+
+
 @pytest.mark.slow
 def test_a_missing_output_makes_its_stage_run_again(tmp_path):
     out = tmp_path / "out"

@@ -36,5 +36,7 @@ def keep_freed_memory() -> bool:
         return False
     mallopt.argtypes = [ctypes.c_int, ctypes.c_int]
     mallopt.restype = ctypes.c_int
+    # The trim threshold only once the mmap threshold took: set alone, it would also stop
+    # glibc raising the mmap threshold by itself, leaving every block above 128 KB mapped.
     return bool(mallopt(_M_MMAP_THRESHOLD, _MMAP_THRESHOLD)) and bool(
         mallopt(_M_TRIM_THRESHOLD, _TRIM_THRESHOLD))

@@ -4,9 +4,9 @@
 ``COMPILED_MIN_POINTS`` points (or ``load_compiled_chaos_game``) has loaded the kernels, so
 commands that never play a large chaos game never load numba; so does the pacing's game of many
 2- or 3-D IFS with one set of draws (``run_family``, ``pipeline.maths.pacing``) once they are
-loaded.  They are compiled once per
-checkout and cached next to this file (``cache=True``, numba's ``__pycache__``); a process that
-loads them before forking hands the compiled code to its workers.
+loaded.  They are compiled once per checkout and cached next to this file (``cache=True``,
+numba's ``__pycache__``); a process that loads them before forking hands the compiled code to
+its workers.
 
 Bit for bit the numpy version (``ifs._chaos_game_numpy``), for the same generator state:
 

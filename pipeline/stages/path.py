@@ -67,7 +67,7 @@ def _write_for_people(run: "Pipeline", loci, planned) -> None:
 def _compiled_chaos_game_follows(run: "Pipeline") -> bool:
     """Whether this process goes on to play the film's chaos game with the compiled loop
     (the points stage, or the preview)."""
-    if run.goes_on_to("preview"):
+    if run.goes_on_to("preview") and not run.is_fresh("preview"):
         return True
     return (run.goes_on_to("points") and not run.is_fresh("points")
             and run.config.frames * run.config.points.count >= COMPILED_MIN_POINTS)

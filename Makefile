@@ -22,7 +22,10 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 PIPE := $(PY) -m pipeline
-JOBS ?= $(shell nproc 2>/dev/null || echo 2)
+# Counted once: a `?=` would be expanded, and run nproc in a shell, at every use of JOBS.
+ifeq ($(origin JOBS),undefined)
+JOBS := $(shell nproc 2>/dev/null || echo 2)
+endif
 SETUP := $(VENV)/.installed
 
 # Frames are independent: render one group of frames per core.  A -j given on the command

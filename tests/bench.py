@@ -171,6 +171,58 @@ def povray_own_share(root: Path, frames: int = 6) -> tuple[float, float]:
     return own, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
+def povray_alone(root: Path, processes: int, *, animation: bool) -> tuple[float, float, float, bool]:
+    """Render every frame of a finished film again with POV-Ray alone, nothing else working,
+    from the commands its logs hold: one process per frame, ``processes`` at a time, or with
+    ``animation`` POV-Ray's animation mode (+KFI/+KFF), ``processes`` long-lived processes of
+    consecutive frames, each frame's scene included by its frame_number.  Returns POV-Ray's
+    own CPU-seconds, its processes' CPU-seconds, the wall time, and whether every frame came
+    out with the film's pixels.  The bound of what scheduling POV-Ray alone can reach."""
+    import shlex
+    from concurrent.futures import ThreadPoolExecutor
+
+    import OpenImageIO as oiio
+    logs = sorted((root / "logs").glob("frame_*.log"))
+    head = logs[0].read_text().splitlines()
+    command = shlex.split(head[1].removeprefix("command: "))
+    scenes = Path(head[2].removeprefix("cwd: "))
+    flags = [a for a in command[1:] if not a.startswith(("+I", "+O"))]
+    frames = len(logs)
+
+    def run(args: list[str]) -> tuple[float, float]:
+        process = subprocess.Popen([command[0]] + args + flags, cwd=scenes,
+                                   stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        err = process.stderr.read()
+        _, _, usage = os.wait4(process.pid, 0)
+        return (sum(float(x) for x in re.findall(r"([0-9.]+) CPU-seconds total", err)),
+                usage.ru_utime + usage.ru_stime)
+
+    with tempfile.TemporaryDirectory() as folder:
+        if animation:
+            driver = scenes / ".bench-animation.pov"
+            driver.write_text('#include concat("frame_", str(frame_number, -4, 0), ".pov")\n')
+            bounds = np.linspace(0, frames, processes + 1).round().astype(int)
+            jobs = [[f"+I{driver.name}", f"+O{folder}/b{i:02d}_.png", f"+KFI{a}", f"+KFF{b - 1}"]
+                    for i, (a, b) in enumerate(zip(bounds[:-1], bounds[1:])) if b > a]
+        else:
+            jobs = [[f"+Iframe_{k:04d}.pov", f"+O{folder}/f{k:04d}.png"] for k in range(frames)]
+        started = time.perf_counter()
+        try:
+            with ThreadPoolExecutor(processes) as pool:
+                figures = list(pool.map(run, jobs))
+        finally:
+            if animation:
+                driver.unlink(missing_ok=True)
+        wall = time.perf_counter() - started
+        # Each job's pictures in frame order (POV-Ray pads an animation's frame numbers).
+        pictures = sorted(Path(folder).glob("*.png"))
+        same = len(pictures) == frames and all(
+            np.array_equal(oiio.ImageBuf(str(p)).get_pixels(oiio.UINT8),
+                           oiio.ImageBuf(str(root / "frames" / f"frame_{k:04d}.png"))
+                           .get_pixels(oiio.UINT8)) for k, p in enumerate(pictures))
+    return sum(f[0] for f in figures), sum(f[1] for f in figures), wall, same
+
+
 def union_seconds(intervals: list[tuple[float, float]]) -> float:
     """How long at least one of the intervals was running."""
     total, end = 0.0, float("-inf")
@@ -214,6 +266,17 @@ def bench_movie(name: str = "cloud.yaml", *, default: bool = True) -> None:
         print(f"- POV-Ray's own figures cover {own / used:.0%} of its processes' CPU time "
               f"(6 frames again, one at a time: {own:.2f} of {used:.2f} CPU-s), the most "
               f"the efficiency above can reach")
+        if default:
+            # The most any scheduling of POV-Ray could give, with nothing else working.
+            from pipeline.engine.frames import POVRAY_PER_CORE
+            for label, processes, animation in (
+                    ("one process per frame", POVRAY_PER_CORE * cores, False),
+                    ("animation mode (+KFI/+KFF)", POVRAY_PER_CORE * cores // 2, True)):
+                own, used, alone, same = povray_alone(root, processes, animation=animation)
+                print(f"- POV-Ray alone, every frame again with nothing else running, {label}, "
+                      f"{processes} processes: efficiency {own / (alone * cores):.3f} "
+                      f"({own:.1f} CPU-s in {alone:.1f} s; its figures cover {own / used:.1%}); "
+                      f"the film's pixels: {'yes' if same else 'NO'}")
         if not default:
             return
         # ffmpeg's own time, as the movie stage measured it (the encode, then ffprobe's count).

@@ -147,9 +147,10 @@ def compiled_choice_applies(cumulative: np.ndarray, n_maps: int) -> bool:
     ``min(searchsorted(cumulative, u, side="right"), n_maps - 1)`` for these weights."""
     return (1 <= n_maps <= 256 and len(cumulative) == n_maps
             and cumulative.dtype == np.float64
-            # searchsorted is a count of the entries <= u only on a sorted array
+            # searchsorted is a count of the entries <= u only on a sorted array, and the last
+            # entry must lie above every draw u < 1
             and bool(np.all(np.isfinite(cumulative)))
-            and bool(np.all(cumulative[1:-1] >= cumulative[:-2])))
+            and bool(np.all(cumulative[1:-1] >= cumulative[:-2])) and bool(cumulative[-1] >= 1.0))
 
 
 def compiled_chaos_game_loaded() -> bool:

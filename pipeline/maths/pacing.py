@@ -62,7 +62,7 @@ def corresponding_points(linear: np.ndarray, translation: np.ndarray, cumulative
     if (n in (2, 3) and M > 0 and burn_in >= 0 and compiled_chaos_game_loaded()
             and linear.shape == (M, N, n, n)
             and linear.dtype == translation.dtype == np.float64
-            and compiled_choice_applies(cumulative, N) and cumulative[-1] >= 1.0):
+            and compiled_choice_applies(cumulative, N)):
         # The same arithmetic compiled, once a process has loaded the chaos game's kernels
         # (the film's points need them anyway): the points below to the bit, many times faster.
         from .chaos import run_family

@@ -171,7 +171,8 @@ def povray_own_share(root: Path, frames: int = 6) -> tuple[float, float]:
     return own, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
-def povray_alone(root: Path, processes: int, *, animation: bool) -> tuple[float, float, float, bool]:
+def povray_alone(root: Path, processes: int, *,
+                 animation: bool) -> tuple[float, float, float, bool]:
     """Render every frame of a finished film again with POV-Ray alone, nothing else working,
     from the commands its logs hold: one process per frame, ``processes`` at a time, or with
     ``animation`` POV-Ray's animation mode (+KFI/+KFF), ``processes`` long-lived processes of

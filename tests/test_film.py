@@ -284,7 +284,8 @@ def test_the_compiled_pacing_game_is_numpys_to_the_bit(n, monkeypatch):
     for trial in range(14):
         m = int(rng.integers(1, 40))
         maps = int(rng.integers(17, 40)) if trial % 4 == 3 else int(rng.integers(1, 9))
-        linear = rng.uniform(-0.6, 0.6, (m, maps, n, n)) * 10.0 ** rng.integers(-3, 1, (m, maps, n, n))
+        scale = 10.0 ** rng.integers(-3, 1, (m, maps, n, n))
+        linear = rng.uniform(-0.6, 0.6, (m, maps, n, n)) * scale
         linear[..., 0, -1] *= trial % 3 != 0          # exact zeros: their products are +-0
         weights = rng.uniform(0.0, 1.0, maps) * (rng.random(maps) > 0.3 * (trial % 2))
         weights[0] += 0.1

@@ -1,11 +1,13 @@
 """One process for the whole film: POV-Ray starts on the first scene while the others are
 written, the path's pictures are written beside the render, and `make movie` is one rule."""
 
+import os
 import re
 import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import psutil
 import pytest
@@ -80,6 +82,23 @@ def test_a_failure_in_the_background_fails_the_run_and_leaves_the_stage_unstampe
     assert (root / "locus.png").is_file() and (root / ".stamps" / "path.key").exists()
 
 
+def test_the_background_work_takes_only_what_the_render_leaves(tmp_path, monkeypatch):
+    # Recorded from inside the forked process: its priority, its session and, where the
+    # kernel schedules sessions as groups (autogroup), its group's nice value.
+    seen = tmp_path / "seen.txt"
+
+    def record(*_):
+        autogroup = Path("/proc/self/autogroup")
+        seen.write_text(f"{os.getpriority(os.PRIO_PROCESS, 0)} {os.getsid(0) == os.getpid()} "
+                        f"{autogroup.read_text().split()[-1] if autogroup.exists() else 19}")
+    monkeypatch.setattr(path_stage, "_draw_loci", record)
+    config = _config(tmp_path, frames=9)
+    Pipeline(config, tmp_path / "out", quiet=True).update("points")
+    assert seen.read_text() == "19 True 19"
+    # ... which are the forked process's own: this one runs as it did.
+    assert (os.getpriority(os.PRIO_PROCESS, 0), os.getsid(0) == os.getpid()) != (19, True)
+
+
 DRIVER = ("import sys, time\n"
           "import pipeline.stages.path as path\n"
           "path._draw_loci = lambda *args: time.sleep(60)   # the pictures take their time\n"
@@ -130,3 +149,28 @@ def test_a_failed_render_keeps_the_finished_path_stamped(tmp_path, monkeypatch):
     root = tmp_path / "out" / config.name
     assert pipeline.is_fresh("path") and (root / "locus.png").is_file()
     assert pipeline.is_fresh("scenes")
+
+
+def test_the_background_work_ends_with_a_killed_run(tmp_path):
+    # The work runs in a session of its own, out of reach of a kill of the run's process
+    # group; it ends when the run's process does, even by SIGKILL, which nothing can catch.
+    config = _config(tmp_path, frames=24)
+    out = tmp_path / "out"
+    process = subprocess.Popen([sys.executable, "-c", DRIVER, "movie", str(config.file),
+                                "--output", str(out)], cwd=REPO, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL, start_new_session=True)
+    logs = out / config.name / "logs"
+    deadline = time.monotonic() + 120
+    while not list(logs.glob("frame_*.log")) and time.monotonic() < deadline:
+        assert process.poll() is None
+        time.sleep(0.02)
+    helpers = [p for p in psutil.Process(process.pid).children(recursive=True)
+               if "python" in p.name()]
+    assert helpers                                            # the background work
+    process.kill()
+    process.wait()
+    gone, alive = psutil.wait_procs(helpers, timeout=5)
+    for p in alive:
+        p.kill()
+    assert not alive
+    assert not (out / config.name / ".stamps" / "path.key").exists()

@@ -9,11 +9,14 @@ morph family per segment) and ``say``.
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import json
 import multiprocessing
 import os
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Any, Callable
@@ -40,6 +43,34 @@ def stage_function(s: Stage, what: str = "run") -> Callable[..., Any]:
     frame-by-frame generator), imported on first use."""
     module, _, name = getattr(s, what).partition(":")
     return getattr(importlib.import_module(module), name)
+
+
+def _work_beside_the_render(parent: int, *, main_thread: bool) -> None:
+    """Set up this forked process to work beside POV-Ray: with the least CPU the system
+    gives, so that it takes only what the render leaves, and ending with its ``parent``.
+
+    Where the kernel groups processes by session for scheduling (autogroup, the default in
+    most distributions; POV-Ray runs in sessions of its own), a nice value ranks a process
+    only within its session, so this one starts a session of its own and lowers that group.
+    Outside the run's process group a kill of the group no longer reaches it, so it asks for
+    SIGTERM when the thread that forked it ends (only the main thread: a worker thread may
+    end before the work)."""
+    try:
+        os.setsid()
+        Path("/proc/self/autogroup").write_text("19")
+    except OSError:         # no autogroup (or not Linux): the process's own nice value below
+        pass
+    with contextlib.suppress(AttributeError, OSError):
+        os.setpriority(os.PRIO_PROCESS, 0, 19)
+    if main_thread and sys.platform.startswith("linux"):
+        import ctypes
+        with contextlib.suppress(OSError, AttributeError):
+            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM))
+        if os.getppid() != parent:          # it ended before the request was made
+            raise SystemExit(1)
+
+
+_PR_SET_PDEATHSIG = 1
 
 
 class Pipeline:
@@ -88,15 +119,20 @@ class Pipeline:
 
         A process, not a thread: the work is mostly Python (YAML, matplotlib), which on a
         thread would hold this process's interpreter lock against the next stages; and it is
-        forked before those stages start threads of their own."""
+        forked before those stages start threads of their own.  It runs at the lowest
+        priority (:func:`_work_beside_the_render`): the points and POV-Ray come first, and it
+        takes the moments they leave, finishing during the movie's encoding if need be."""
         if self._current == self._goal:
             work(*args)
             return
         context = multiprocessing.get_context("fork")
         receive, send = context.Pipe(duplex=False)
+        parent = os.getpid()
+        main_thread = threading.current_thread() is threading.main_thread()
 
         def guarded() -> None:
             try:
+                _work_beside_the_render(parent, main_thread=main_thread)
                 work(*args)
             except BaseException as exc:   # one line for the parent to report (short: a
                 send.send((str(exc) or type(exc).__name__)[:2000])  # pipe's buffer is finite)

@@ -27,6 +27,11 @@ ifeq ($(origin JOBS),undefined)
 JOBS := $(shell nproc 2>/dev/null || echo 2)
 endif
 SETUP := $(VENV)/.installed
+# Every film starts two or more Python processes, each importing most of the package: where the
+# environment says not to write bytecode (PYTHONDONTWRITEBYTECODE, common in containers), each
+# of them compiled it all again, 0.2-0.3 s before the first POV-Ray.  The caches go to the
+# package's __pycache__ folders, which git ignores (numba's cache is there too).
+unexport PYTHONDONTWRITEBYTECODE
 
 # Frames are independent: render one group of frames per core.  A -j given on the command
 # line takes precedence.  Each group runs POV-Ray with render.threads threads, so keep

@@ -4,6 +4,8 @@ roomy route, and the correspondence chosen for connectedness."""
 from __future__ import annotations
 
 import heapq
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -227,6 +229,16 @@ def test_widest_bottleneck_agrees_with_a_union_find():
     for locus in (two_channels(), two_channels(narrow=1, wide=3), two_channels(33, 3, 5)):
         assert widest_bottleneck(locus.connected) == pytest.approx(
             widest_by_union_find(locus.connected))
+
+
+def test_a_locus_connected_everywhere_needs_no_scipy_ndimage():
+    # Its import costs 0.2-0.3 s before the first frame; scoring such a locus needs none of it.
+    code = ("import sys, numpy as np\n"
+            "from pipeline.maths.path import route_width\n"
+            "print(route_width(np.ones((48, 48), dtype=bool)), 'scipy.ndimage' in sys.modules)")
+    done = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True,
+                          text=True, check=True)
+    assert done.stdout.split() == ["inf", "False"]
 
 
 def test_the_roomy_route_takes_the_wide_gap_within_the_detour_bound():

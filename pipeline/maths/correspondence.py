@@ -204,9 +204,13 @@ def choose_pairing(keyframes: list[IFS], history: np.ndarray, k: int, *, closing
     else:
         costs = [pairing_cost(cost, c) for c in candidates]
     scored: list[ScoredPairing] = []
-    load_route_tools()                  # before the workers fork, not in each of them
     start, size = 0, max(2, min(_BATCH, usable_cores()))
     while start < len(candidates):
+        if scored:
+            # The cheapest pairings were not connected everywhere, so the others' loci are
+            # likely not to be either: import what scores those before the workers fork,
+            # not in each of them.  (A first batch connected everywhere needs none of it.)
+            load_route_tools()
         batch = candidates[start:start + size]
         results = interleaved_map(_score, len(batch), keyframes, history, k, batch, closing,
                                   tolerance, extra_turns, coarse, workers=workers)

@@ -307,10 +307,11 @@ def _node_values(connected: np.ndarray, clearance: np.ndarray) -> np.ndarray:
 
 
 def load_route_tools() -> None:
-    """Import what `route_width` needs (scipy.ndimage) in this process now.
+    """Import what `route_width` needs on a locus that is not connected everywhere
+    (scipy.ndimage) in this process now.
 
-    A process about to fork workers that score routes then imports it once, rather than once
-    in every worker of every pool: 0.3 to 0.4 s of CPU each, which was most of the
+    A process about to fork workers that score such routes then imports it once, rather than
+    once in every worker of every pool: 0.3 to 0.4 s of CPU each, which was most of the
     correspondence search of a five-map film.
     """
     import scipy.ndimage  # noqa: F401
@@ -332,6 +333,10 @@ def widest_bottleneck(connected: np.ndarray, clearance: np.ndarray | None = None
     """
     clearance = node_clearance(connected) if clearance is None else clearance
     value = _node_values(connected, clearance)
+    if np.isinf(value).all():
+        # Every node connected and nowhere near a disconnected one: the one level there is
+        # joins the ends, and scipy.ndimage (0.2 to 0.3 s to import) need not say so.
+        return np.inf
     if not _ends_joined(value >= 0):
         return 0.0
     levels = np.unique(value[value >= 0])

@@ -174,3 +174,102 @@ def test_the_background_work_ends_with_a_killed_run(tmp_path):
         p.kill()
     assert not alive
     assert not (out / config.name / ".stamps" / "path.key").exists()
+
+
+# --- loading what later stages need while the loci are computed -------------------------------
+
+AHEAD = ("import json, os, sys, time\n"
+         "import pipeline.stages.locus as locus, pipeline.stages.scenes as scenes\n"
+         "from pipeline.engine.runner import Pipeline\n"
+         "from pipeline.formats.errors import StageFailed\n"
+         "seen, how = sys.argv[1], sys.argv[2]\n"
+         "def note(what, **more):\n"
+         "    with open(seen, 'a') as f:\n"
+         "        f.write(json.dumps(dict(what=what, pid=os.getpid(), t=time.time(), **more)) + '\\n')\n"
+         "compute, load = locus.compute_locus, scenes.load_blur\n"
+         "def computed(run):\n"
+         "    note('locus started')\n"
+         "    if how == 'fails': raise StageFailed('the locus broke')\n"
+         "    if how == 'slow': time.sleep(60)\n"
+         "    compute(run); note('locus done')\n"
+         "def loaded():\n"
+         "    note('loading'); load(); note('loaded')\n"
+         "locus.compute_locus, scenes.load_blur = computed, loaded\n"
+         "if how == 'in turn': Pipeline._load_while_the_loci_are_computed = lambda *a: None\n"
+         "note('film')\n"
+         "from pipeline.cli import main\n"
+         "sys.exit(main(sys.argv[3:]))\n")
+
+
+def _ahead(tmp_path, how, goal="scenes", out="out"):
+    text = (REPO / "tests" / "configs" / "cloud-small.yaml").read_text()
+    config = tmp_path / "cloud-small.yaml"
+    config.write_text(text.replace("../../configs/", str(REPO / "configs") + "/"))
+    seen = tmp_path / f"{out}.jsonl"
+    process = subprocess.Popen([sys.executable, "-c", AHEAD, str(seen), how, goal, str(config),
+                                "--output", str(tmp_path / out)], cwd=REPO,
+                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                               start_new_session=True)
+    return process, seen
+
+
+def _notes(seen):
+    import json
+    return [json.loads(line) for line in seen.read_text().splitlines()]
+
+
+def test_the_film_loads_what_it_will_need_while_a_forked_process_computes_the_loci(tmp_path):
+    process, seen = _ahead(tmp_path, "ahead")
+    _, err = process.communicate(timeout=300)
+    assert process.returncode == 0, err
+    notes = {n["what"]: n for n in _notes(seen)}
+    film = notes["film"]["pid"]
+    assert notes["loading"]["pid"] == film != notes["locus done"]["pid"]
+    assert notes["loading"]["t"] < notes["locus done"]["t"]      # while, not after
+    assert err.count("locus 16 x 16") == 1 and "Traceback" not in err
+    # The same files as a film that computes the loci first and loads after.
+    process, seen = _ahead(tmp_path, "in turn", out="in-turn")
+    _, err = process.communicate(timeout=300)
+    assert process.returncode == 0, err
+    notes = {n["what"]: n for n in _notes(seen)}
+    assert notes["locus done"]["pid"] == notes["film"]["pid"]
+    a, b = tmp_path / "out" / "cloud-small", tmp_path / "in-turn" / "cloud-small"
+    for name in ["correspondence.json", "locus.npz", "path.csv", "points/bounds.npz",
+                 "scenes/frame_0004.pov", "scenes/frame_0004.df3"]:
+        if name.endswith(".json"):      # it records its own seconds
+            strip = lambda p: re.sub(r'"seconds": [0-9.]+', "", p.read_text())  # noqa: E731
+            assert strip(a / name) == strip(b / name)
+        else:
+            assert (a / name).read_bytes() == (b / name).read_bytes(), name
+
+
+def test_an_error_in_the_forked_loci_is_said_once_by_the_film(tmp_path):
+    process, seen = _ahead(tmp_path, "fails", goal="movie")
+    _, err = process.communicate(timeout=300)
+    assert process.returncode != 0
+    assert err.count("the locus broke") == 1 and "Traceback" not in err, err
+    # Tried in the forked process, then again by the film, which said why.
+    assert len({n["pid"] for n in _notes(seen) if n["what"] == "locus started"}) == 2
+    assert not (tmp_path / "out" / "cloud-small" / ".stamps" / "locus.key").exists()
+
+
+def test_a_stop_while_the_loci_are_computed_ends_both_processes(tmp_path):
+    process, seen = _ahead(tmp_path, "slow", goal="movie")
+    deadline = time.monotonic() + 120
+    while not (seen.exists() and "locus started" in seen.read_text()) \
+            and time.monotonic() < deadline:
+        assert process.poll() is None, process.communicate()
+        time.sleep(0.02)
+    helpers = psutil.Process(process.pid).children(recursive=True)
+    assert helpers
+    process.send_signal(signal.SIGTERM)
+    try:
+        _, err = process.communicate(timeout=20)
+    finally:
+        process.kill()
+    assert process.returncode == 128 + signal.SIGTERM, err
+    assert err.strip().splitlines()[-1] == "interrupted" and "Traceback" not in err
+    gone, alive = psutil.wait_procs(helpers, timeout=5)
+    for p in alive:
+        p.kill()
+    assert not alive

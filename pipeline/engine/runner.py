@@ -29,7 +29,7 @@ from ..formats.workspace import Workspace
 from ..formats.correspondence_json import read_pairings
 from ..maths.sequence import Sequence, build_sequence
 from ..maths.parallel import usable_cores
-from ..stages.graph import FRAME_STAGE, Stage, stage, upstream
+from ..stages.graph import FRAME_STAGE, Stage, downstream, stage, upstream
 from ..tools.children import stop_requested
 from ..tools.povray import FrameJob, frame_job
 from .frames import default_workers, render_local
@@ -62,15 +62,24 @@ def _work_beside_the_render(parent: int, *, main_thread: bool) -> None:
         pass
     with contextlib.suppress(AttributeError, OSError):
         os.setpriority(os.PRIO_PROCESS, 0, 19)
-    if main_thread and sys.platform.startswith("linux"):
+    if main_thread:
+        _end_with(parent)
+
+
+def _end_with(parent: int) -> None:
+    """Ask for SIGTERM when the thread that forked this process ends (Linux; elsewhere
+    nothing), and end now if ``parent`` is already gone."""
+    if sys.platform.startswith("linux"):
         import ctypes
         with contextlib.suppress(OSError, AttributeError):
             ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM))
-        if os.getppid() != parent:          # it ended before the request was made
-            raise SystemExit(1)
+    if os.getppid() != parent:          # it ended before the request was made
+        raise SystemExit(1)
 
 
 _PR_SET_PDEATHSIG = 1
+# The stage the film's process forks to compute while it loads what later stages need.
+_LOCI = "locus"
 
 
 class Pipeline:
@@ -91,6 +100,7 @@ class Pipeline:
         self._current: str | None = None       # the stage whose function is running
         self._depth = 0
         self._goal: str | None = None          # what the outermost update was asked for
+        self._loading_ahead = False            # the loci's forked process (see its method)
         # Frames this process rendered and checked whole: {png path: (mtime_ns, size)}.
         self.verified_frames: dict[str, tuple[int, int]] = {}
 
@@ -224,6 +234,8 @@ class Pipeline:
         self._depth += 1
         finished = False
         try:
+            if self._depth == 1:
+                self._load_while_the_loci_are_computed(name)
             done = self._update(name, frames, **options)
             finished = True
             return done
@@ -231,6 +243,57 @@ class Pipeline:
             self._depth -= 1
             if self._depth == 0:
                 self._finish_background(unwinding=not finished)
+
+    def _load_while_the_loci_are_computed(self, goal: str) -> None:
+        """Load what the stages after the loci will load anyway (their ``loads``: numba's
+        kernels, scipy.ndimage: 0.5 to 0.8 s, most of it holding the interpreter lock) while a
+        forked process brings the correspondence and the loci up to date, rather than after.
+
+        The fork comes first, from this process as it is (only while it has no other thread),
+        so nothing is forked in the middle of an import.  The forked process only computes;
+        whatever it leaves undone (an error, a stop) this process finds stale and does again,
+        saying why as it always does."""
+        wanted = {s.name for s in upstream(goal)} | {goal}
+        if self._loading_ahead or _LOCI not in wanted - {goal} or threading.active_count() > 1:
+            return
+        self.write_keys()
+        if self.is_fresh(_LOCI):
+            return
+        loaders: list[Callable[[], None]] = []
+        for s in downstream(_LOCI):
+            if s.loads and s.name in wanted and not self.is_fresh(s.name):
+                loaders += [f for f in stage_function(s, "loads")(self) if f not in loaders]
+        if not loaders:
+            return
+        for stream in (sys.stdout, sys.stderr):
+            if stream is not None:
+                stream.flush()
+        parent = os.getpid()
+        pid = os.fork()
+        if pid == 0:                                    # the loci's process
+            status = 1
+            try:
+                self._loading_ahead = True
+                _end_with(parent)
+                self.update(_LOCI)
+                status = 0
+            except BaseException:       # left to this process's own update, which says why
+                pass
+            finally:
+                with contextlib.suppress(BaseException):
+                    for stream in (sys.stdout, sys.stderr):
+                        if stream is not None:
+                            stream.flush()
+                os._exit(status)
+        try:
+            for load in loaders:
+                load()
+            os.waitpid(pid, 0)
+        except BaseException:                           # a stop, or a loader failed
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGTERM)
+            os.waitpid(pid, 0)
+            raise
 
     def _update(self, name: str, frames: list[int] | None, **options: Any) -> int:
         s = stage(name)

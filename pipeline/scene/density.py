@@ -6,7 +6,7 @@ import struct
 
 import numpy as np
 
-__all__ = ["cloud_density", "df3_bytes", "density_shape", "DENSITY_LONG_AXIS"]
+__all__ = ["cloud_density", "df3_bytes", "density_shape", "load_blur", "DENSITY_LONG_AXIS"]
 
 # The df3 grid: cells along the longer side of the picture, and through the cloud's depth.
 DENSITY_LONG_AXIS = 128
@@ -17,6 +17,11 @@ DENSITY_DEPTH = 32
 # (wider blurs lose the cauliflower edge), and a frame's df3 is about 0.7 MB.
 DENSITY_LONG_AXIS_3D = 96
 DENSITY_BLUR_3D = 1.6
+
+
+def load_blur() -> None:
+    """Import the blur (scipy.ndimage, 0.2-0.3 s) now rather than at the first frame."""
+    import scipy.ndimage  # noqa: F401
 
 
 def cloud_density(records: np.ndarray, box: np.ndarray, dimension: int,

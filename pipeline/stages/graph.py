@@ -52,6 +52,11 @@ class Stage:
     """'module:function' that computes the stage frame by frame, yielding each frame's number
     once its files are written: the per-frame stage after it then starts on each frame at once
     instead of waiting for the last (``function(run)``, a generator)."""
+    loads: str = ""
+    """'module:function' naming what the stage loads into its process before it works, which
+    does not depend on the stages before it (numba's kernels, a library): ``function(run)``
+    returns those loaders, none when nothing is left to load.  A film's process calls them
+    while a forked process computes the loci (``Pipeline.update``)."""
 
     @property
     def make_goal(self) -> str:
@@ -77,12 +82,14 @@ STAGES: tuple[Stage, ...] = (
           writes=("path.csv", "{locus}.png", "ifs/{frame}.yaml")),
     Stage("points", "write per-frame point data (points/frame_NNNN.ply)",
           run="pipeline.stages.points:compute_points", after=("path",),
+          loads="pipeline.stages.points:points_loads",
           config=("points", "motion_blur", "seed"),
           writes=("points/bounds.npz", "points/{frame}.ply")),
     Stage("scenes", "write per-frame POV-Ray scenes (scenes/frame_NNNN.pov)",
           run="pipeline.stages.scenes:compute_scenes", after=("points",),
           config=("style", "scene", "camera", "seed", "preview"),
-          writes=("scenes/{frame}.pov",), stream="pipeline.stages.scenes:scene_frames"),
+          writes=("scenes/{frame}.pov",), stream="pipeline.stages.scenes:scene_frames",
+          loads="pipeline.stages.scenes:scenes_loads"),
     Stage("render", "render frames with POV-Ray (frames/frame_NNNN.png)",
           run="pipeline.tools.povray:render_frame", after=("scenes",),
           config=("render.width", "render.height", "render.quality", "render.antialias"),
@@ -99,6 +106,7 @@ STAGES: tuple[Stage, ...] = (
           writes=("report.html",), part_of="movie"),
     Stage("preview", "film the path with the density renderer, no POV-Ray (preview.mp4)",
           run="pipeline.stages.preview:compute_preview", after=("path",),
+          loads="pipeline.stages.preview:preview_loads",
           config=("preview", "seed", "camera", "fps", "movie.crf"),
           writes=("preview/{frame}.png", "preview.mp4")),
 )

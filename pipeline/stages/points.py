@@ -11,7 +11,8 @@ import numpy as np
 from ..formats.bounds_npz import write_bounds
 from ..formats.path_csv import read_path
 from ..formats.ply import PLY_DTYPE, write_ply
-from ..maths.ifs import COMPILED_MIN_POINTS, IFS, chaos_game, load_compiled_chaos_game
+from ..maths.ifs import (COMPILED_MIN_POINTS, IFS, chaos_game, compiled_chaos_game_loaded,
+                         load_compiled_chaos_game)
 from ..maths.parallel import interleaved_map
 from ..maths.path import PlannedPath
 from ..maths.shutter import positions_at, subframe_times
@@ -21,7 +22,7 @@ from .path import frame_ifs_name, planned_frame_ifs
 if TYPE_CHECKING:
     from ..engine.runner import Pipeline
 
-__all__ = ["compute_points", "frame_points"]
+__all__ = ["compute_points", "frame_points", "points_loads"]
 
 
 def frame_points(ifs: IFS, count: int, *, seed: int | list[int]) -> np.ndarray:
@@ -76,15 +77,21 @@ def _blurred_points(run: "Pipeline", planned: PlannedPath, k: int) -> np.ndarray
     return np.concatenate(parts)
 
 
+def points_loads(run: "Pipeline") -> list:
+    """The compiled chaos game, for a film whose points are many enough to play it."""
+    many = run.config.frames * run.config.points.count >= COMPILED_MIN_POINTS
+    return [load_compiled_chaos_game] if many and not compiled_chaos_game_loaded() else []
+
+
 def compute_points(run: "Pipeline") -> None:
     started = time.time()
     planned = read_path(run.ws.path_csv)
     frames = run.config.frames
     boxes = np.empty((frames, 2, 3))
     roles = np.empty((frames, run.sequence.n_maps))
-    if frames * run.config.points.count >= COMPILED_MIN_POINTS:
-        # Loaded once here, before the workers fork, rather than once in each of them.
-        load_compiled_chaos_game()
+    # Loaded once here, before the workers fork, rather than once in each of them.
+    for load in points_loads(run):
+        load()
     # Frames are independent: one share per core, or all but one core would sit idle.
     for share, (b, r) in interleaved_map(_points_of_frames, frames, run, planned):
         boxes[share], roles[share] = b, r

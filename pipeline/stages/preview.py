@@ -17,7 +17,7 @@ from ..formats.errors import StageFailed
 from ..formats.images import write_image
 from ..formats.path_csv import read_path
 from ..maths import splat
-from ..maths.ifs import load_compiled_chaos_game
+from ..maths.ifs import compiled_chaos_game_loaded, load_compiled_chaos_game
 from ..maths.parallel import interleaved_map
 from ..scene.flame import render_density
 from ..tools.ffmpeg import MovieError, encode_movie
@@ -39,13 +39,19 @@ def _render(frames: np.ndarray, run: "Pipeline", planned, bounds: np.ndarray) ->
         write_image(run.ws.preview_png(k), image, compression=1)
 
 
+def preview_loads(run: "Pipeline") -> list:
+    """The compiled chaos game and splatting loop."""
+    return ([] if compiled_chaos_game_loaded() else [load_compiled_chaos_game]) \
+        + ([] if splat.loaded() else [splat.load])
+
+
 def compute_preview(run: "Pipeline") -> None:
     config, ws = run.config, run.ws
     started = time.time()
     planned = read_path(ws.path_csv)
     # Loaded once here, before the workers fork, rather than once in each of them.
-    load_compiled_chaos_game()
-    splat.load()
+    for load in preview_loads(run):
+        load()
     bounds = film_picture_bounds(run, planned, width=config.preview.width,
                                  height=config.preview.height)
     interleaved_map(_render, config.frames, run, planned, bounds)

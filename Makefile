@@ -30,8 +30,12 @@ SETUP := $(VENV)/.installed
 # Every film starts two or more Python processes, each importing most of the package: where the
 # environment says not to write bytecode (PYTHONDONTWRITEBYTECODE, common in containers), each
 # of them compiled it all again, 0.2-0.3 s before the first POV-Ray.  The caches go to the
-# package's __pycache__ folders, which git ignores (numba's cache is there too).
+# package's __pycache__ folders, which git ignores (numba's cache is there too); PYCACHE=no
+# leaves the environment's setting as it is (a checkout that must stay untouched).
+PYCACHE ?= yes
+ifeq ($(PYCACHE),yes)
 unexport PYTHONDONTWRITEBYTECODE
+endif
 
 # Frames are independent: render one group of frames per core.  A -j given on the command
 # line takes precedence.  Each group runs POV-Ray with render.threads threads, so keep

@@ -50,6 +50,16 @@ def test_bad_configs_name_file_and_key(write, overrides, message):
     assert str(info.value).startswith(str(path))
 
 
+def test_an_input_error_is_the_same_when_handed_to_another_process():
+    import pickle
+    for error in (InputError("a.yaml", "locus.resolution", "must be at least 2", 1),
+                  InputError("a.yaml", None, "is not a mapping")):
+        again = pickle.loads(pickle.dumps(error))
+        assert type(again) is InputError and str(again) == str(error)
+        assert (again.origin, again.key, again.rule, again.got) == \
+            (error.origin, error.key, error.rule, error.got)
+
+
 def test_missing_required_keys(write):
     path = write("bad.yaml", "name: t\nfinal: x.yaml\n")
     with pytest.raises(InputError, match=r"initial: is required"):

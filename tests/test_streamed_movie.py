@@ -181,7 +181,7 @@ def test_the_background_work_ends_with_a_killed_run(tmp_path):
 AHEAD = ("import json, os, sys, time\n"
          "import pipeline.stages.locus as locus, pipeline.stages.scenes as scenes\n"
          "from pipeline.engine.runner import Pipeline\n"
-         "from pipeline.formats.errors import StageFailed\n"
+         "from pipeline.formats.errors import InputError, StageFailed\n"
          "seen, how = sys.argv[1], sys.argv[2]\n"
          "def note(what, **more):\n"
          "    with open(seen, 'a') as f:\n"
@@ -190,6 +190,7 @@ AHEAD = ("import json, os, sys, time\n"
          "def computed(run):\n"
          "    note('locus started')\n"
          "    if how == 'fails': raise StageFailed('the locus broke')\n"
+         "    if how == 'bad input': raise InputError('x.yaml', 'locus', 'the locus broke', 3)\n"
          "    if how == 'slow': time.sleep(60)\n"
          "    compute(run); note('locus done')\n"
          "def loaded():\n"
@@ -243,17 +244,22 @@ def test_the_film_loads_what_it_will_need_while_a_forked_process_computes_the_lo
             assert (a / name).read_bytes() == (b / name).read_bytes(), name
 
 
-def test_an_error_in_the_forked_loci_is_said_once_by_the_film(tmp_path):
-    process, seen = _ahead(tmp_path, "fails", goal="movie")
+@pytest.mark.parametrize("how, status", [("fails", 1), ("bad input", 2)])
+def test_an_error_in_the_forked_loci_is_said_once_by_the_film(tmp_path, how, status):
+    process, seen = _ahead(tmp_path, how, goal="movie")
     _, err = process.communicate(timeout=300)
-    assert process.returncode != 0
     assert err.count("the locus broke") == 1 and "Traceback" not in err, err
-    # Tried in the forked process, then again by the film, which said why.
-    assert len({n["pid"] for n in _notes(seen) if n["what"] == "locus started"}) == 2
+    assert process.returncode == status                 # as if met in the film's process
+    if how == "bad input":
+        assert "error: x.yaml: locus: the locus broke, got 3" in err
+    # Met once, in the forked process, and said by the film's.
+    film = next(n["pid"] for n in _notes(seen) if n["what"] == "film")
+    assert [n["pid"] != film for n in _notes(seen) if n["what"] == "locus started"] == [True]
     assert not (tmp_path / "out" / "cloud-small" / ".stamps" / "locus.key").exists()
 
 
-def test_a_stop_while_the_loci_are_computed_ends_both_processes(tmp_path):
+@pytest.mark.parametrize("how", ["SIGTERM to the film", "SIGINT to the group", "SIGKILL"])
+def test_a_stop_while_the_loci_are_computed_ends_both_processes(tmp_path, how):
     process, seen = _ahead(tmp_path, "slow", goal="movie")
     deadline = time.monotonic() + 120
     while not (seen.exists() and "locus started" in seen.read_text()) \
@@ -262,13 +268,18 @@ def test_a_stop_while_the_loci_are_computed_ends_both_processes(tmp_path):
         time.sleep(0.02)
     helpers = psutil.Process(process.pid).children(recursive=True)
     assert helpers
-    process.send_signal(signal.SIGTERM)
+    if how == "SIGINT to the group":        # Ctrl-C: every process of the run gets it
+        os.killpg(process.pid, signal.SIGINT)
+    else:
+        process.send_signal(signal.SIGTERM if how == "SIGTERM to the film" else signal.SIGKILL)
     try:
         _, err = process.communicate(timeout=20)
     finally:
         process.kill()
-    assert process.returncode == 128 + signal.SIGTERM, err
-    assert err.strip().splitlines()[-1] == "interrupted" and "Traceback" not in err
+    if how != "SIGKILL":
+        signum = signal.SIGTERM if how == "SIGTERM to the film" else signal.SIGINT
+        assert process.returncode == 128 + signum, err
+        assert err.strip().splitlines()[-1] == "interrupted" and "Traceback" not in err
     gone, alive = psutil.wait_procs(helpers, timeout=5)
     for p in alive:
         p.kill()

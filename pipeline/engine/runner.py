@@ -14,6 +14,7 @@ import importlib
 import json
 import multiprocessing
 import os
+import pickle
 import signal
 import sys
 import threading
@@ -23,7 +24,7 @@ from typing import Any, Callable
 
 from ..formats.checkout import SCENES_DIR
 from ..formats.config import MorphConfig
-from ..formats.errors import StageFailed
+from ..formats.errors import InputError, StageFailed
 from ..formats.files import read_text_or_none, write_atomic
 from ..formats.workspace import Workspace
 from ..formats.correspondence_json import read_pairings
@@ -249,10 +250,12 @@ class Pipeline:
         kernels, scipy.ndimage: 0.5 to 0.8 s, most of it holding the interpreter lock) while a
         forked process brings the correspondence and the loci up to date, rather than after.
 
-        The fork comes first, from this process as it is (only while it has no other thread),
-        so nothing is forked in the middle of an import.  The forked process only computes;
-        whatever it leaves undone (an error, a stop) this process finds stale and does again,
-        saying why as it always does."""
+        The fork comes before any of it is loaded, and only while this process has no other
+        thread, so nothing is forked in the middle of loading.  (Asking the stages what they
+        load imports their modules first, about 0.05 s.)  An error of the input or of a stage
+        in the forked process is raised here, as if this process had met it; what it leaves
+        undone otherwise (a stop, anything unforeseen) this process finds stale and does
+        again."""
         wanted = {s.name for s in upstream(goal)} | {goal}
         if self._loading_ahead or _LOCI not in wanted - {goal} or threading.active_count() > 1:
             return
@@ -269,31 +272,57 @@ class Pipeline:
             if stream is not None:
                 stream.flush()
         parent = os.getpid()
+        read_end, write_end = os.pipe()
         pid = os.fork()
-        if pid == 0:                                    # the loci's process
-            status = 1
-            try:
-                self._loading_ahead = True
-                _end_with(parent)
-                self.update(_LOCI)
-                status = 0
-            except BaseException:       # left to this process's own update, which says why
-                pass
-            finally:
-                with contextlib.suppress(BaseException):
-                    for stream in (sys.stdout, sys.stderr):
-                        if stream is not None:
-                            stream.flush()
-                os._exit(status)
+        if pid == 0:
+            os.close(read_end)
+            self._computing_the_loci(parent, write_end)
+        os.close(write_end)
+        said, reaped = b"", False
         try:
             for load in loaders:
                 load()
+            with open(read_end, "rb", closefd=False) as pipe:
+                said = pipe.read()
             os.waitpid(pid, 0)
+            reaped = True
         except BaseException:                           # a stop, or a loader failed
-            with contextlib.suppress(ProcessLookupError):
-                os.kill(pid, signal.SIGTERM)
-            os.waitpid(pid, 0)
+            if not reaped:
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(pid, signal.SIGTERM)
+                with contextlib.suppress(ChildProcessError):
+                    os.waitpid(pid, 0)
             raise
+        finally:
+            os.close(read_end)
+        if said:
+            try:
+                error = pickle.loads(said)
+            except Exception:           # unreadable: the loci are stale, and done again
+                return
+            raise error
+
+    def _computing_the_loci(self, parent: int, pipe: int) -> None:
+        """The forked process of :meth:`_load_while_the_loci_are_computed`: the loci, as an
+        update of their own, and an error of the input or of a stage handed back through
+        ``pipe`` for the film's process to raise.  It never returns."""
+        status = 1
+        try:
+            self._loading_ahead, self._depth, self._pending = True, 0, {}
+            _end_with(parent)
+            self.update(_LOCI)
+            status = 0
+        except (InputError, StageFailed, OSError) as error:
+            with contextlib.suppress(BaseException), open(pipe, "wb", closefd=False) as out:
+                out.write(pickle.dumps(error))
+        except BaseException:               # a stop, or unforeseen: the film does it again
+            pass
+        finally:
+            with contextlib.suppress(BaseException):
+                for stream in (sys.stdout, sys.stderr):
+                    if stream is not None:
+                        stream.flush()
+            os._exit(status)
 
     def _update(self, name: str, frames: list[int] | None, **options: Any) -> int:
         s = stage(name)

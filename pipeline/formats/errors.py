@@ -118,6 +118,10 @@ class InputError(Exception):
             text += f", got {excerpt(got)}"
         super().__init__(_one_printable_line(text))
 
+    def __reduce__(self):
+        # Rebuilt from its parts, as raised: a forked process hands it to the film's (runner).
+        return (type(self), (self.origin, self.key, self.rule, self.got))
+
     def under(self, prefix: str) -> "InputError":
         """The same error for a document nested under ``prefix`` (an inline IFS in a config)."""
         key = f"{prefix}.{self.key}" if self.key else prefix

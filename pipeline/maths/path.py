@@ -333,7 +333,7 @@ def widest_bottleneck(connected: np.ndarray, clearance: np.ndarray | None = None
     """
     clearance = node_clearance(connected) if clearance is None else clearance
     value = _node_values(connected, clearance)
-    if np.isinf(value).all():
+    if np.isposinf(value).all():
         # Every node connected and nowhere near a disconnected one: the one level there is
         # joins the ends, and scipy.ndimage (0.2 to 0.3 s to import) need not say so.
         return np.inf

@@ -144,6 +144,8 @@ def test_a_stage_knows_what_the_update_goes_on_to(tmp_path, monkeypatch):
 def test_the_path_loads_the_compiled_game_only_for_what_follows_it(tmp_path, write, goal,
                                                                    count, loads, monkeypatch):
     import pipeline.stages.path as path_stage
+    import pipeline.stages.points as points_stage
+    import pipeline.stages.preview as preview_stage
     loaded = []
 
     class Loaded(Exception):
@@ -152,14 +154,21 @@ def test_the_path_loads_the_compiled_game_only_for_what_follows_it(tmp_path, wri
     def recording():
         loaded.append(True)
         raise Loaded          # the answer is known: the stages after it need not run
-    monkeypatch.setattr(path_stage, "load_compiled_chaos_game", recording)
     text = CONFIG.read_text().replace("../../configs/", f"{REPO}/configs/")
     config = load_config(write("c.yaml", text.replace("count: 6000", f"count: {count}")))
+    # The loci first, so that the path is what loads (not the film while they are computed).
+    Pipeline(config, tmp_path / "out", quiet=True).update("locus")
+    for stage_module in (points_stage, preview_stage):
+        monkeypatch.setattr(stage_module, "load_compiled_chaos_game", recording)
+        monkeypatch.setattr(stage_module, "compiled_chaos_game_loaded", lambda: False)
+    planned = []
+    monkeypatch.setattr(path_stage, "plan_film", lambda *a, **k: planned.append(1) or 1 / 0)
     try:
         Pipeline(config, tmp_path / "out", quiet=True).update(goal)
-    except Loaded:
+    except (Loaded, ZeroDivisionError):
         pass
     assert loaded == ([True] if loads else [])
+    assert planned == ([] if loads else [1])    # before the path's planning, when at all
 
 
 @pytest.mark.slow

@@ -79,6 +79,13 @@ def _end_with(parent: int) -> None:
 
 
 _PR_SET_PDEATHSIG = 1
+
+
+def _flush_output() -> None:
+    """Flush what this process printed (before a fork, or an exit that skips it)."""
+    for stream in (sys.stdout, sys.stderr):
+        if stream is not None:          # None: the descriptor was closed when Python started
+            stream.flush()
 # The stage the film's process forks to compute while it loads what later stages need.
 _LOCI = "locus"
 
@@ -256,21 +263,16 @@ class Pipeline:
         in the forked process is raised here, as if this process had met it; what it leaves
         undone otherwise (a stop, anything unforeseen) this process finds stale and does
         again."""
-        wanted = {s.name for s in upstream(goal)} | {goal}
-        if self._loading_ahead or _LOCI not in wanted - {goal} or threading.active_count() > 1:
+        if (self._loading_ahead or goal == _LOCI or not self.goes_on_to(_LOCI)
+                or threading.active_count() > 1):
             return
         self.write_keys()
         if self.is_fresh(_LOCI):
             return
-        loaders: list[Callable[[], None]] = []
-        for s in downstream(_LOCI):
-            if s.loads and s.name in wanted and not self.is_fresh(s.name):
-                loaders += [f for f in stage_function(s, "loads")(self) if f not in loaders]
+        loaders = self._loaders_after(_LOCI)
         if not loaders:
             return
-        for stream in (sys.stdout, sys.stderr):
-            if stream is not None:
-                stream.flush()
+        _flush_output()
         parent = os.getpid()
         read_end, write_end = os.pipe()
         pid = os.fork()
@@ -319,10 +321,24 @@ class Pipeline:
             pass
         finally:
             with contextlib.suppress(BaseException):
-                for stream in (sys.stdout, sys.stderr):
-                    if stream is not None:
-                        stream.flush()
+                _flush_output()
             os._exit(status)
+
+    def load_what_follows(self, name: str) -> None:
+        """Load now what the stale stages after ``name`` that this update goes on to will
+        load anyway (their ``loads``): for a stage that can use it too (the path's pacing
+        plays the points' compiled chaos game)."""
+        for load in self._loaders_after(name):
+            load()
+
+    def _loaders_after(self, name: str) -> list[Callable[[], None]]:
+        """The ``loads`` of the stale stages after ``name`` that this update goes on to, each
+        loader once."""
+        loaders: list[Callable[[], None]] = []
+        for s in downstream(name):
+            if s.loads and self.goes_on_to(s.name) and not self.is_fresh(s.name):
+                loaders += [f for f in stage_function(s, "loads")(self) if f not in loaders]
+        return loaders
 
     def _update(self, name: str, frames: list[int] | None, **options: Any) -> int:
         s = stage(name)

@@ -17,7 +17,7 @@ from ..formats.locus_npz import read_locus
 from ..formats.path_csv import write_path
 from ..formats.workspace import frame_name
 from ..maths.film import plan_film
-from ..maths.ifs import COMPILED_MIN_POINTS, IFS, load_compiled_chaos_game
+from ..maths.ifs import IFS
 from ..maths.path import PlannedPath
 
 if TYPE_CHECKING:
@@ -64,22 +64,13 @@ def _write_for_people(run: "Pipeline", loci, planned) -> None:
     _draw_loci(np.arange(run.ws.segments), run, loci, planned)
 
 
-def _compiled_chaos_game_follows(run: "Pipeline") -> bool:
-    """Whether this process goes on to play the film's chaos game with the compiled loop
-    (the points stage, or the preview)."""
-    if run.goes_on_to("preview") and not run.is_fresh("preview"):
-        return True
-    return (run.goes_on_to("points") and not run.is_fresh("points")
-            and run.config.frames * run.config.points.count >= COMPILED_MIN_POINTS)
-
-
 def compute_path(run: "Pipeline") -> None:
     config, ws, sequence = run.config, run.ws, run.sequence
     loci = [read_locus(ws.locus_npz(k)) for k in range(ws.segments)]
-    if _compiled_chaos_game_follows(run):
-        # Loaded now rather than by the points: the pacing plays the same game, compiled once
-        # loaded (the same numbers, about three times faster).
-        load_compiled_chaos_game()
+    # What the stages after it load (the points' or the preview's compiled chaos game), loaded
+    # now rather than by them: the pacing plays the same game, compiled once loaded (the same
+    # numbers, about three times faster).
+    run.load_what_follows("path")
     film = plan_film(sequence, loci, frames=config.frames, holds=list(config.holds),
                      loop=config.loop, mode=config.path.mode, route=config.path.route,
                      pacing=config.path.pacing, ease=config.path.ease,

@@ -145,14 +145,15 @@ def _run(args: argparse.Namespace) -> int:
     if args.command == "slurm":
         return _slurm(pipeline, args)
     from .stages.graph import stage
-    if stage(args.command).per_frame:
-        frames, options = _render_arguments(config, args)
-        pipeline.update(args.command, frames, **options)
-    else:
-        pipeline.update(args.command)
-    for part in STAGES:
-        if part.part_of == args.command:
-            pipeline.update(part.name)
+    with pipeline.one_pass():       # the goal's parts need not check its stages again
+        if stage(args.command).per_frame:
+            frames, options = _render_arguments(config, args)
+            pipeline.update(args.command, frames, **options)
+        else:
+            pipeline.update(args.command)
+        for part in STAGES:
+            if part.part_of == args.command:
+                pipeline.update(part.name)
     return 0
 
 

@@ -171,6 +171,30 @@ def test_the_path_loads_the_compiled_game_only_for_what_follows_it(tmp_path, wri
     assert planned == ([] if loads else [1])    # before the path's planning, when at all
 
 
+def test_a_pass_checks_each_stage_once_and_the_next_update_looks_again(tmp_path, monkeypatch):
+    # The movie and its report are one pass: the report does not read and hash every frame
+    # again.  An update after the pass looks at the files again.
+    run = Pipeline(load_config(CONFIG), tmp_path / "out", quiet=True)
+    checked = []
+    original = Pipeline.is_fresh
+    monkeypatch.setattr(Pipeline, "is_fresh",
+                        lambda self, name: checked.append(name) or original(self, name))
+    with run.one_pass():
+        run.update("path")
+        assert {"correspondence", "locus", "path"} <= set(checked)
+        checked.clear()
+        run.update("path")
+        assert not {"correspondence", "path"} & set(checked)
+    path = tmp_path / "out" / "points-dragon" / "path.csv"
+    path.unlink()
+    checked.clear()
+    run.update("path")
+    assert "path" in checked and path.is_file()
+    checked.clear()
+    run.update("path")                          # outside a pass, each update is its own
+    assert "path" in checked
+
+
 @pytest.mark.slow
 def test_a_missing_output_makes_its_stage_run_again(tmp_path):
     out = tmp_path / "out"

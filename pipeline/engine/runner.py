@@ -109,6 +109,11 @@ class Pipeline:
         self._depth = 0
         self._goal: str | None = None          # what the outermost update was asked for
         self._loading_ahead = False            # the loci's forked process (see its method)
+        # The stages found or brought up to date in this pass (one update, or the goals of
+        # one_pass): each is checked once.  Checking the render means reading and hashing
+        # every frame's scene and image, 0.1 to 0.2 s a film.
+        self._up_to_date: set[str] = set()
+        self._in_pass = False
         # Frames this process rendered and checked whole: {png path: (mtime_ns, size)}.
         self.verified_frames: dict[str, tuple[int, int]] = {}
 
@@ -231,6 +236,21 @@ class Pipeline:
     def is_fresh(self, name: str) -> bool:
         return is_fresh(self.ws, stage(name), self.stage_digest(name), self.frames)
 
+    @contextlib.contextmanager
+    def one_pass(self):
+        """Bring several goals up to date as one pass (a command's goal and the stages that
+        are part of it: the movie and its report): a stage that one of them found or made up
+        to date is not checked again by the next.  What changes on disk during the pass, by
+        another process, is seen by the next update after it."""
+        outermost = not self._in_pass
+        self._in_pass = True
+        try:
+            yield self
+        finally:
+            if outermost:
+                self._in_pass = False
+                self._up_to_date.clear()
+
     def update(self, name: str, frames: list[int] | None = None, **options: Any) -> int:
         """Bring ``name`` and every stage before it up to date.
 
@@ -250,6 +270,8 @@ class Pipeline:
         finally:
             self._depth -= 1
             if self._depth == 0:
+                if not self._in_pass:
+                    self._up_to_date.clear()
                 self._finish_background(unwinding=not finished)
 
     def _load_while_the_loci_are_computed(self, goal: str) -> None:
@@ -343,6 +365,16 @@ class Pipeline:
     def _update(self, name: str, frames: list[int] | None, **options: Any) -> int:
         s = stage(name)
         self.write_keys()
+        whole = not s.per_frame or frames is None
+        if whole and name in self._up_to_date:
+            return 0
+        done = self._bring_up_to_date(s, frames, **options)
+        if whole:
+            self._up_to_date.add(name)
+        return done
+
+    def _bring_up_to_date(self, s: Stage, frames: list[int] | None, **options: Any) -> int:
+        name = s.name
         if s.per_frame:
             return self._update_frames(s, frames, **options)
         for up in s.after:

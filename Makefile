@@ -57,14 +57,28 @@ $(if $(call unsafe,OUTPUT),$(call refuse,OUTPUT))
 $(if $(call unsafe,CONFIG),$(call refuse,CONFIG))
 $(if $(call unsafe,CURDIR),$(call refuse,CURDIR))
 PLAN := $(OUTPUT)/.make/$(subst /,__,$(CONFIG))$(if $(QUALITY),.$(QUALITY)).mk
+# When the plan is made (from nothing, or after a change), its own process goes on to the goal
+# if that is one stage that one Python process brings up to date (`make movie`): another
+# process would import the same modules again, 0.2 s before the first frame.  Make then reads
+# the new plan, finds the goal done and, restarted for the plan, says nothing of it (-s).
+# Not with -n, -q or -t, for which Make still makes the plan but must do nothing else.
+ONE_PROCESS_GOALS := correspondence locus path points scenes movie preview
+DRY_RUN := $(findstring n,$(firstword -$(MAKEFLAGS)))$(findstring q,$(firstword -$(MAKEFLAGS)))$(findstring t,$(firstword -$(MAKEFLAGS)))
+THEN := $(if $(DRY_RUN),,$(if $(filter 1,$(words $(MAKECMDGOALS))),$(filter $(ONE_PROCESS_GOALS),$(MAKECMDGOALS))))
+ifneq ($(and $(MAKE_RESTARTS),$(THEN)),)
+MAKEFLAGS += -s
+endif
 include $(PLAN)
+# A plan that was written whole survives a failed or stopped goal after it.
+.PRECIOUS: $(PLAN)
 # Re-planned when what the plan was made from changed (PLAN_DEPS, which the plan lists: the
 # config, its IFS files, the package's code, the styles), when one of those is gone, or with
 # another -j; the plan rewrites the stage keys whose inputs changed, which makes Make restart.
 $(PLAN): $(if $(PLAN_DEPS),$(wildcard $(PLAN_DEPS)),FORCE) \
          $(if $(filter-out $(wildcard $(PLAN_DEPS)),$(PLAN_DEPS)),FORCE) \
          $(if $(filter $(JOBS),$(PLAN_JOBS)),,FORCE) | $(SETUP) tools
-	@$(PIPE) plan $(CONFIG) --output $(OUTPUT) --makefile $@ --jobs $(JOBS) $(QFLAG)
+	$(if $(THEN),,@)$(strip $(PIPE) plan $(CONFIG) --output $(OUTPUT) --makefile $@ --jobs $(JOBS) \
+	    $(QFLAG) $(if $(THEN),--then $(THEN)))
 endif
 
 ## help: list the targets

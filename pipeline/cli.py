@@ -67,6 +67,9 @@ def _parser() -> argparse.ArgumentParser:
     sub = command("plan", "write the stage keys and the Make include for a config")
     sub.add_argument("--makefile", metavar="FILE", help="where to write the Make include")
     sub.add_argument("--jobs", type=int, help="parallel jobs Make will run (frame groups)")
+    sub.add_argument("--then", choices=[s.name for s in STAGES if not s.per_frame],
+                     metavar="STAGE", help="then bring STAGE up to date in this process, as "
+                     "`python -m pipeline STAGE` would (what make does from nothing)")
     for stage in STAGES:
         sub = command(stage.name, stage.doc)
         if stage.per_frame:
@@ -137,7 +140,12 @@ def _run(args: argparse.Namespace) -> int:
         sys.stdout.write(ifs_to_yaml(family.at(u, v, name=f"{config.name}-at")))
         return 0
     if args.command == "plan":
-        return _plan(config, args.output, args.makefile, args.jobs)
+        status = _plan(config, args.output, args.makefile, args.jobs)
+        if status or not args.then:
+            return status
+        # The goal Make would start another Python process for once it has read the plan:
+        # that process would import what this one has, 0.2 s before the first frame.
+        args.command = args.then
     from .engine.allocator import keep_freed_memory
     from .engine.runner import Pipeline
     keep_freed_memory()          # before the stages' arrays, and the workers they fork

@@ -39,7 +39,10 @@ def mtimes(root):
 
 def test_second_make_does_nothing_and_render_change_skips_upstream(tmp_path, config):
     out = tmp_path / "out"
-    make("movie", output=out, config=config)
+    first = make("movie", output=out, config=config)
+    # From nothing, the plan's process goes on to the film; Make then has nothing to say.
+    assert first.stdout.count(" -m pipeline ") == 1 and " --then movie" in first.stdout
+    assert "Nothing to be done" not in first.stdout
     root = out / CASE
     movie = root / f"{CASE}.mp4"
     assert movie.is_file()
@@ -51,8 +54,8 @@ def test_second_make_does_nothing_and_render_change_skips_upstream(tmp_path, con
     # Only render settings change: frames and movie are redone, nothing upstream.
     config.write_text(config.read_text().replace("width: 160", "width: 128"))
     third = make("movie", output=out, config=config)
-    # One process runs the film (the movie's one rule); a stage it finds fresh says nothing.
-    assert third.stdout.count(" -m pipeline ") == 1 and " -m pipeline movie " in third.stdout
+    # One process plans again and runs the film; a stage it finds fresh says nothing.
+    assert third.stdout.count(" -m pipeline ") == 1 and " --then movie" in third.stdout
     for stage in ("correspondence", "locus", "path", "points", "scenes"):
         assert f"{CASE}: {stage}" not in third.stderr
     assert f"{CASE}: render: 9 frames" in third.stderr
@@ -74,6 +77,16 @@ def test_second_make_does_nothing_and_render_change_skips_upstream(tmp_path, con
                                            "[0.45, 0.0, 0.0, 0.5, 0.0, 0.0]"))
     fifth = make("movie", output=out, config=config)
     assert f"{CASE}: locus" in fifth.stderr and (root / f"{CASE}.mp4").is_file()
+
+
+def test_a_dry_run_from_nothing_makes_the_plan_and_runs_nothing(tmp_path, config):
+    # Make remakes its plan even with -n; the plan's process must not go on to the film then.
+    out = tmp_path / "out"
+    result = make("-n", "movie", output=out, config=config)
+    assert " -m pipeline movie " in result.stdout and "--then" not in result.stdout
+    assert not (out / CASE / "locus.npz").exists() and not (out / CASE / "frames").exists()
+    assert "Nothing to be done" not in make("movie", output=out, config=config).stdout
+    assert (out / CASE / f"{CASE}.mp4").is_file()
 
 
 def test_killed_make_leaves_nothing_half_written_and_resumes(tmp_path, config):

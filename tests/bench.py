@@ -163,10 +163,9 @@ def povray_own_share(root: Path, frames: int = 6) -> tuple[float, float]:
         head = log.read_text().splitlines()
         command = shlex.split(head[1].removeprefix("command: "))
         cwd = head[2].removeprefix("cwd: ")
-        command = [a if not a.startswith("+O") else "+O.bench-again.png" for a in command]
-        done = subprocess.run(command, cwd=cwd, capture_output=True, text=True)
+        done = subprocess.run(command, cwd=cwd, stdout=subprocess.DEVNULL,  # +O-: the PNG
+                              stderr=subprocess.PIPE, text=True)
         own += sum(float(x) for x in re.findall(r"([0-9.]+) CPU-seconds total", done.stderr))
-        Path(cwd, ".bench-again.png").unlink(missing_ok=True)
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     return own, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
@@ -191,11 +190,20 @@ def povray_alone(root: Path, processes: int, *,
     frames = len(logs)
 
     def run(args: list[str]) -> tuple[float, float]:
+        # The film's own way, one frame a process: the PNG on standard output, written here.
+        picture = None if animation else Path(args.pop())
         process = subprocess.Popen([command[0]] + args + flags, cwd=scenes,
-                                   stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-        err = process.stderr.read()
-        _, _, usage = os.wait4(process.pid, 0)
-        return (sum(float(x) for x in re.findall(r"([0-9.]+) CPU-seconds total", err)),
+                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        said: list[bytes] = []
+        reader = threading.Thread(target=lambda: said.append(process.stderr.read()))
+        reader.start()
+        image = process.stdout.read()
+        reader.join()
+        _, _, usage = os.wait4(process.pid, 0)      # reaped here: its CPU, children's not
+        if picture is not None:
+            picture.write_bytes(image)
+        return (sum(float(x) for x in re.findall(r"([0-9.]+) CPU-seconds total",
+                                                 said[0].decode(errors="replace"))),
                 usage.ru_utime + usage.ru_stime)
 
     with tempfile.TemporaryDirectory() as folder:
@@ -206,7 +214,8 @@ def povray_alone(root: Path, processes: int, *,
             jobs = [[f"+I{driver.name}", f"+O{folder}/b{i:02d}_.png", f"+KFI{a}", f"+KFF{b - 1}"]
                     for i, (a, b) in enumerate(zip(bounds[:-1], bounds[1:])) if b > a]
         else:
-            jobs = [[f"+Iframe_{k:04d}.pov", f"+O{folder}/f{k:04d}.png"] for k in range(frames)]
+            jobs = [[f"+Iframe_{k:04d}.pov", "+O-", f"{folder}/f{k:04d}.png"]
+                    for k in range(frames)]
         started = time.perf_counter()
         try:
             with ThreadPoolExecutor(processes) as pool:

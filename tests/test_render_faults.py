@@ -35,10 +35,12 @@ REAL_POVRAY = shutil.which("povray") or "/usr/bin/povray"
 
 
 def fake_povray(path: Path, body: str) -> Path:
-    """An executable bash script standing in for POV-Ray; ``$out`` is its +O argument."""
+    """An executable bash script standing in for POV-Ray; ``$out`` is its +O argument (standard
+    output for ``+O-``, where the pipeline has POV-Ray write its PNG)."""
     path.write_text("#!/bin/bash\n"
                     'for a in "$@"; do case "$a" in +O*) out="${a#+O}";; '
-                    '+I*) scene="${a#+I}";; esac; done\n' + body)
+                    '+I*) scene="${a#+I}";; esac; done\n'
+                    '[ "$out" = - ] && out=/dev/stdout\n' + body)
     path.chmod(0o755)
     return path
 
@@ -239,9 +241,7 @@ def test_a_hostile_checkout_path_for_the_styles(tmp_path):
 
 # --- 4. signals ---------------------------------------------------------------------------------
 
-SLOW_POVRAY = """: > "$out"
-: > "${out%.png}.pov-state"
-sleep 30 &
+SLOW_POVRAY = """sleep 30 &
 wait
 """
 
@@ -290,7 +290,8 @@ def test_a_signal_stops_every_povray_at_once(tmp_path, command, signum):
     process = _start(command, out, fake)
     children = _povrays(process, 2 if command == "render" else 1)
     frames = out / NAME / "frames"
-    assert partials(frames)                       # mid-render: partial image, render state
+    # Mid-render nothing is in the frames folder: the image comes on POV-Ray's standard output.
+    assert not partials(frames)
     sent = time.monotonic()
     process.send_signal(signum)
     try:
@@ -330,10 +331,16 @@ def test_the_partials_of_a_killed_run_are_removed_by_the_next(tmp_path):
             child.kill()
         except psutil.NoSuchProcess:
             pass
-    left = partials(out / NAME / "frames")
-    assert len(left) == 4                         # two frames: image and render state each
+    frames = out / NAME / "frames"
+    assert not partials(frames)
+    # What a run killed while it wrote an image leaves, and the render state POV-Ray wrote
+    # beside its image in earlier versions: both of a dead process on this host.
+    dead = [frames / f".frame_000{k}.{povray._host()}.{process.pid}.partial.{suffix}"
+            for k, suffix in ((1, "png"), (2, "pov-state"))]
+    for path in dead:
+        path.write_bytes(b"\x89PNG")
     # A partial of a live process (this one) on this host is never touched.
-    live = out / NAME / "frames" / f".frame_0008.{povray._host()}.{os.getpid()}.partial.png"
+    live = frames / f".frame_0008.{povray._host()}.{os.getpid()}.partial.png"
     live.write_bytes(b"")
     result = run_pipeline("render", CONFIG, "--output", out, "--frames", "0-3", "--quiet")
     assert result.returncode == 0, result.stderr
@@ -383,16 +390,16 @@ def test_two_render_frame_commands_share_their_frames(tmp_path):
 
 # --- 6. POV-Ray's render state files do not pile up -----------------------------------------------
 
-def test_a_crashed_povray_leaves_no_render_state(tmp_path, monkeypatch):
-    # POV-Ray writes OUTPUT.pov-state beside its image while it renders and leaves it when it
-    # is stopped or dies (with -C too).
-    fake = fake_povray(tmp_path / "povray", ': > "${out%.png}.pov-state"\n'
+def test_a_crashed_povray_leaves_nothing_behind(tmp_path, monkeypatch):
+    fake = fake_povray(tmp_path / "povray", 'head -c 100 /dev/zero > "$out"\n'
                        'echo "Fatal error: out of memory" >&2\nexit 1\n')
     monkeypatch.setattr(povray, "POVRAY", str(fake))
     pipeline = Pipeline(load_config(CONFIG), tmp_path / "out", quiet=True)
     with pytest.raises(StageFailed):
         pipeline.update("render", [1])
     assert not partials(tmp_path / "out" / NAME)
+    log = (tmp_path / "out" / NAME / "logs" / "frame_0001.log").read_text()
+    assert "Fatal error: out of memory" in log and "\0" not in log
 
 
 def test_a_povray_stopped_mid_render_leaves_no_render_state(tmp_path):
@@ -403,9 +410,9 @@ def test_a_povray_stopped_mid_render_leaves_no_render_state(tmp_path):
     frames = Path(job.png).parent
     seen, done = [], threading.Event()
 
-    def watch():                                   # the real POV-Ray does write one
+    def watch():
         while not done.is_set():
-            seen.extend(frames.glob("*.pov-state"))
+            seen.extend(frames.parent.rglob("*.pov-state"))
             time.sleep(0.02)
 
     watcher = threading.Thread(target=watch)
@@ -416,5 +423,7 @@ def test_a_povray_stopped_mid_render_leaves_no_render_state(tmp_path):
     finally:
         done.set()
         watcher.join()
-    assert seen
+    # Written to a file, POV-Ray keeps a render state beside it, 5-7% of a frame's CPU;
+    # on standard output it keeps none.
+    assert not seen
     assert not partials(tmp_path / NAME)

@@ -408,16 +408,5 @@ def test_numba_is_loaded_only_by_a_large_chaos_game():
     subprocess.run([sys.executable, "-c", code], cwd=REPO, check=True)
 
 
-def test_loading_the_kernels_does_not_import_scipy_linalg():
-    # numba's registries probe for a BLAS by importing scipy.linalg (0.15-0.2 s on a film's
-    # critical path); the kernels need none, and the probe works again once they are loaded.
-    code = ("import sys; from pipeline.maths import chaos; chaos.load(); "
-            "print('scipy.linalg' in sys.modules, chaos._BLAS_PROBE in sys.modules); "
-            "import scipy.linalg.cython_blas; print('scipy.linalg' in sys.modules)")
-    done = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True,
-                          text=True, check=True)
-    assert done.stdout.split() == ["False", "False", "True"]
-
-
 def test_this_process_has_not_loaded_numba():
     assert "numba" not in sys.modules

@@ -63,11 +63,9 @@ def test_no_import_cycles():
 @pytest.mark.parametrize("module", [m for m in modules() if m.startswith("pipeline.maths.")])
 def test_the_maths_imports_no_io(module):
     assert not third_party_imports(module) & NOT_IN_MATHS, module
-    # importlib and sys for the import system (chaos.load keeps numba from importing
-    # scipy.linalg); the maths prints nothing and reads no file of the film's.
     assert third_party_imports(module) <= {"numpy", "scipy", "numba", "dataclasses", "typing",
                                            "itertools", "math", "multiprocessing", "os",
-                                           "concurrent", "importlib", "sys"}
+                                           "concurrent", "importlib"}
 
 
 def test_fast_paths_load_no_third_party_library():

@@ -29,8 +29,6 @@ an add into an FMA.
 
 from __future__ import annotations
 
-import sys
-
 import numpy as np
 
 __all__ = ["load", "run_chaos_game", "run_family"]
@@ -53,8 +51,6 @@ _SIGNATURES = {
                  "float64[:, ::1], float64[:, ::1], uint8[::1], int64)",
 }
 _loaded = False
-# What numba imports to find a BLAS (numba.np.linalg.ensure_blas).
-_BLAS_PROBE = "scipy.linalg.cython_blas"
 
 
 def load() -> None:
@@ -66,29 +62,16 @@ def load() -> None:
     global _loaded
     if _loaded:
         return
-    # numba's first compilation loads its registries, and one of them asks whether a BLAS is
-    # there (for np.dot, which these kernels never call) by importing scipy.linalg: 0.15 to
-    # 0.2 s on every film's critical path, 0.05 s where scipy.ndimage came first.  While the
-    # kernels load, that import fails at once (numba then does without a BLAS for np.dot);
-    # afterwards it works again, for anything else in the process.
-    hidden = _BLAS_PROBE not in sys.modules
-    if hidden:
-        sys.modules[_BLAS_PROBE] = None
-    try:
-        import numba
-        for name, signature in _SIGNATURES.items():
-            options = {"inline": "always"} if name == "_choose" else {}
-            try:
-                compiled = numba.njit(signature, cache=True, nogil=True,
-                                      **options)(globals()[name])
-            except RuntimeError as error:
-                if "no locator available" not in str(error):
-                    raise
-                compiled = numba.njit(signature, nogil=True, **options)(globals()[name])
-            globals()[name] = compiled
-    finally:
-        if hidden and sys.modules.get(_BLAS_PROBE, 0) is None:
-            del sys.modules[_BLAS_PROBE]
+    import numba
+    for name, signature in _SIGNATURES.items():
+        options = {"inline": "always"} if name == "_choose" else {}
+        try:
+            compiled = numba.njit(signature, cache=True, nogil=True, **options)(globals()[name])
+        except RuntimeError as error:
+            if "no locator available" not in str(error):
+                raise
+            compiled = numba.njit(signature, nogil=True, **options)(globals()[name])
+        globals()[name] = compiled
     _loaded = True
 
 

@@ -179,23 +179,28 @@ def test_the_background_work_ends_with_a_killed_run(tmp_path):
 # --- loading what later stages need while the loci are computed -------------------------------
 
 AHEAD = ("import json, os, sys, time\n"
-         "import pipeline.stages.locus as locus, pipeline.stages.scenes as scenes\n"
+         "import pipeline.stages.locus as locus, pipeline.stages.points as points\n"
          "from pipeline.engine.runner import Pipeline\n"
          "from pipeline.formats.errors import InputError, StageFailed\n"
          "seen, how = sys.argv[1], sys.argv[2]\n"
          "def note(what, **more):\n"
          "    with open(seen, 'a') as f:\n"
          "        f.write(json.dumps(dict(what=what, pid=os.getpid(), t=time.time(), **more)) + '\\n')\n"
-         "compute, load = locus.compute_locus, scenes.load_blur\n"
+         "import pipeline.stages.path as path\n"
+         "compute = locus.compute_locus\n"
          "def computed(run):\n"
          "    note('locus started')\n"
          "    if how == 'fails': raise StageFailed('the locus broke')\n"
          "    if how == 'bad input': raise InputError('x.yaml', 'locus', 'the locus broke', 3)\n"
          "    if how == 'slow': time.sleep(60)\n"
          "    compute(run); note('locus done')\n"
-         "def loaded():\n"
-         "    note('loading'); load(); note('loaded')\n"
-         "locus.compute_locus, scenes.load_blur = computed, loaded\n"
+         "def noted(load):\n"
+         "    def loaded():\n"
+         "        note('loading'); return load()\n"
+         "    return loaded\n"
+         "locus.compute_locus = computed\n"
+         "points.load_compiled_chaos_game = noted(points.load_compiled_chaos_game)\n"
+         "path.load_route_search = noted(path.load_route_search)\n"
          "if how == 'in turn': Pipeline._load_while_the_loci_are_computed = lambda *a: None\n"
          "note('film')\n"
          "from pipeline.cli import main\n"
@@ -205,7 +210,9 @@ AHEAD = ("import json, os, sys, time\n"
 def _ahead(tmp_path, how, goal="scenes", out="out"):
     text = (REPO / "tests" / "configs" / "cloud-small.yaml").read_text()
     config = tmp_path / "cloud-small.yaml"
-    config.write_text(text.replace("../../configs/", str(REPO / "configs") + "/"))
+    # Points enough for the compiled chaos game (9 x 120,000): what the film loads meanwhile.
+    config.write_text(text.replace("../../configs/", str(REPO / "configs") + "/")
+                      .replace("count: 20000", "count: 120000"))
     seen = tmp_path / f"{out}.jsonl"
     process = subprocess.Popen([sys.executable, "-c", AHEAD, str(seen), how, goal, str(config),
                                 "--output", str(tmp_path / out)], cwd=REPO,
@@ -219,11 +226,19 @@ def _notes(seen):
     return [json.loads(line) for line in seen.read_text().splitlines()]
 
 
+def _first_notes(seen):
+    """Each kind of note as it was first written."""
+    first = {}
+    for n in _notes(seen):
+        first.setdefault(n["what"], n)
+    return first
+
+
 def test_the_film_loads_what_it_will_need_while_a_forked_process_computes_the_loci(tmp_path):
     process, seen = _ahead(tmp_path, "ahead")
     _, err = process.communicate(timeout=300)
     assert process.returncode == 0, err
-    notes = {n["what"]: n for n in _notes(seen)}
+    notes = _first_notes(seen)
     film = notes["film"]["pid"]
     assert notes["loading"]["pid"] == film != notes["locus done"]["pid"]
     assert notes["loading"]["t"] < notes["locus done"]["t"]      # while, not after
@@ -232,7 +247,7 @@ def test_the_film_loads_what_it_will_need_while_a_forked_process_computes_the_lo
     process, seen = _ahead(tmp_path, "in turn", out="in-turn")
     _, err = process.communicate(timeout=300)
     assert process.returncode == 0, err
-    notes = {n["what"]: n for n in _notes(seen)}
+    notes = _first_notes(seen)
     assert notes["locus done"]["pid"] == notes["film"]["pid"]
     a, b = tmp_path / "out" / "cloud-small", tmp_path / "in-turn" / "cloud-small"
     for name in ["correspondence.json", "locus.npz", "path.csv", "points/bounds.npz",

@@ -29,7 +29,7 @@ from .locus import Locus
 
 __all__ = ["PlannedPath", "Route", "plan_path", "plan_route", "ease_in_out", "ROUTES",
            "END_RADIUS", "MAX_DETOUR", "node_clearance", "point_clearance", "near_ends",
-           "widest_bottleneck", "route_width", "load_route_tools", "polyline_length",
+           "widest_bottleneck", "route_width", "load_route_tools", "load_route_search", "polyline_length",
            "along_polyline"]
 
 ROUTES = ("roomy", "shortest")
@@ -304,6 +304,13 @@ def _node_values(connected: np.ndarray, clearance: np.ndarray) -> np.ndarray:
     vv, uu = np.meshgrid(np.linspace(0, 1, rows), np.linspace(0, 1, cols), indexing="ij")
     value = np.where(near_ends(uu, vv), np.inf, clearance)
     return np.where(connected, value, -1.0)
+
+
+def load_route_search() -> None:
+    """Import the graph search every route over the grid takes (scipy.sparse.csgraph, with
+    the scipy.linalg it brings: 0.2 s) in this process now: a film does it while the loci
+    are computed, rather than in the path stage, after them."""
+    import scipy.sparse.csgraph  # noqa: F401
 
 
 def load_route_tools() -> None:

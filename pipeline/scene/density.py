@@ -6,7 +6,7 @@ import struct
 
 import numpy as np
 
-__all__ = ["cloud_density", "df3_bytes", "density_shape", "load_blur", "DENSITY_LONG_AXIS"]
+__all__ = ["cloud_density", "df3_bytes", "density_shape", "gaussian_blur", "DENSITY_LONG_AXIS"]
 
 # The df3 grid: cells along the longer side of the picture, and through the cloud's depth.
 DENSITY_LONG_AXIS = 128
@@ -19,9 +19,38 @@ DENSITY_LONG_AXIS_3D = 96
 DENSITY_BLUR_3D = 1.6
 
 
-def load_blur() -> None:
-    """Import the blur (scipy.ndimage, 0.2-0.3 s) now rather than at the first frame."""
-    import scipy.ndimage  # noqa: F401
+def gaussian_blur(values: np.ndarray, sigma: float, *, axes: tuple[int, ...] | None = None,
+                  truncate: float = 4.0) -> np.ndarray:
+    """scipy.ndimage's ``gaussian_filter`` (``gaussian_filter1d`` for one axis) to the bit, for
+    float64 data and its default ``reflect`` edges, in numpy: importing scipy.ndimage takes
+    0.2 to 0.3 s before a cloud's first frame, and this is as fast on these grids.
+
+    Each axis in turn, like scipy: the kernel ``exp(-x^2 / 2 sigma^2)`` over ``|x| <= r``,
+    ``r = int(truncate * sigma + 0.5)``, divided by its sum; each output is the centre's
+    product, then the pairs ``(left + right) * weight`` added from the outermost in, the order
+    of scipy's loop for a symmetric kernel.
+    """
+    out = np.asarray(values, dtype=np.float64)
+    sigma = float(sigma)
+    radius = int(truncate * sigma + 0.5)
+    x = np.arange(-radius, radius + 1)
+    weights = np.exp(-0.5 / (sigma * sigma) * x ** 2)
+    weights = (weights / weights.sum())[::-1]
+    for axis in range(out.ndim) if axes is None else axes:
+        n = out.shape[axis]
+        pad = [(0, 0)] * out.ndim
+        pad[axis] = (radius, radius)
+        padded = np.pad(out, pad, mode="symmetric")     # scipy's "reflect": d c b a | a b c d
+
+        def shifted(start: int) -> np.ndarray:
+            index = [slice(None)] * out.ndim
+            index[axis] = slice(start, start + n)
+            return padded[tuple(index)]
+        blurred = shifted(radius) * weights[radius]
+        for j in range(radius, 0, -1):
+            blurred += (shifted(radius - j) + shifted(radius + j)) * weights[radius - j]
+        out = blurred
+    return out
 
 
 def cloud_density(records: np.ndarray, box: np.ndarray, dimension: int,
@@ -32,22 +61,21 @@ def cloud_density(records: np.ndarray, box: np.ndarray, dimension: int,
     sets both how opaque a column is and how tall it swells in z (h ~ sqrt d), so dense parts
     billow and thin parts stay wispy.  A 3-D attractor is simply histogrammed and blurred.
     """
-    from scipy.ndimage import gaussian_filter, gaussian_filter1d  # imported where used
     nz, ny, nx = shape
     low, high = box
     if dimension >= 3:
         hist, _ = np.histogramdd(
             np.stack([records["z"], records["y"], records["x"]], axis=1),
             bins=(nz, ny, nx), range=[(low[2], high[2]), (low[1], high[1]), (low[0], high[0])])
-        density = gaussian_filter(hist, DENSITY_BLUR_3D)
+        density = gaussian_blur(hist, DENSITY_BLUR_3D)
         return _normalise(density)
-    column = _normalise(gaussian_filter(_histogram2d(records, box, nx, ny), 1.75))
+    column = _normalise(gaussian_blur(_histogram2d(records, box, nx, ny), 1.75))
     z = np.linspace(-1.0, 1.0, nz)[:, None, None]
     height = np.sqrt(column)[None]                     # relative half-thickness of each column
     profile = np.clip(1.0 - (z / np.maximum(height, 1e-6)) ** 2, 0.0, 1.0)
     volume = profile * np.sqrt(column)[None]
     # The columns are already smooth across; soften the profile's edge in depth only.
-    return np.clip(gaussian_filter1d(volume, 1.0, axis=0), 0.0, 1.0)
+    return np.clip(gaussian_blur(volume, 1.0, axes=(0,)), 0.0, 1.0)
 
 
 def _histogram2d(records: np.ndarray, box: np.ndarray, nx: int, ny: int) -> np.ndarray:

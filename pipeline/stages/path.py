@@ -5,6 +5,7 @@ the path over it to locus.png (locus_KK.png)."""
 from __future__ import annotations
 
 import math
+import sys
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -18,12 +19,17 @@ from ..formats.path_csv import write_path
 from ..formats.workspace import frame_name
 from ..maths.film import plan_film
 from ..maths.ifs import IFS
-from ..maths.path import PlannedPath
+from ..maths.path import PlannedPath, load_route_search
 
 if TYPE_CHECKING:
     from ..engine.runner import Pipeline
 
-__all__ = ["compute_path", "planned_frame_ifs", "frame_ifs_name"]
+__all__ = ["compute_path", "path_loads", "planned_frame_ifs", "frame_ifs_name"]
+
+
+def path_loads(run: "Pipeline") -> list:
+    """The routes' graph search."""
+    return [] if "scipy.sparse.csgraph" in sys.modules else [load_route_search]
 
 
 def frame_ifs_name(config_name: str, frame: int) -> str:

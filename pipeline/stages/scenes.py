@@ -5,7 +5,6 @@ framing of the whole movie at every angle)."""
 
 from __future__ import annotations
 
-import sys
 import time
 from typing import TYPE_CHECKING, Iterator
 
@@ -15,7 +14,7 @@ from ..formats.bounds_npz import read_bounds
 from ..formats.files import write_if_changed
 from ..formats.ply import read_ply
 from ..maths.parallel import interleaved_map
-from ..scene.density import cloud_density, density_shape, df3_bytes, load_blur
+from ..scene.density import cloud_density, density_shape, df3_bytes
 from ..scene.framing import scene_bounds
 from ..scene.pov import frame_pov
 from ..scene.spheres import spheres_inc
@@ -24,13 +23,7 @@ from ..tools.children import check_stop
 if TYPE_CHECKING:
     from ..engine.runner import Pipeline
 
-__all__ = ["compute_scenes", "scene_frames", "scenes_loads"]
-
-
-def scenes_loads(run: "Pipeline") -> list:
-    """The cloud style's blur."""
-    cloud = run.config.style == "cloud"
-    return [load_blur] if cloud and "scipy.ndimage" not in sys.modules else []
+__all__ = ["compute_scenes", "scene_frames"]
 
 
 def _write_scene(run: "Pipeline", frame: dict, k: int) -> None:

@@ -130,3 +130,34 @@ def test_a_degenerate_attractor_still_films(tmp_path, write, maps, style):
     assert result.returncode == 0, result.stderr
     image = read_image(tmp_path / "out" / "flat" / "frames" / "frame_0001.png")
     assert image.shape == (18, 32, 3) and np.isfinite(image).all()
+
+
+@pytest.mark.parametrize("unbuffered", [True, False])
+def test_a_frame_is_done_once_its_image_is_whole_not_when_povray_exits(tmp_path, monkeypatch,
+                                                                        unbuffered):
+    # POV-Ray 3.7 waits about 0.35 s after its last statistics, idle, before it exits; the
+    # frame is done before that.  Without stdbuf its image comes whole only at the exit.
+    import time
+
+    import psutil
+
+    from pipeline.formats.png import png_problem
+    from pipeline.tools import children, povray
+    if not unbuffered:
+        monkeypatch.setattr(povray, "_UNBUFFERED", [])
+    elif not povray._UNBUFFERED:
+        pytest.skip("no stdbuf on this machine")
+    pipeline = Pipeline(load_config(CONFIG), tmp_path, quiet=True)
+    pipeline.update("scenes")
+    job = pipeline.frame_jobs([0])[0]
+    assert render_frame(job) == "rendered"
+    log = open(job.log).read()
+    assert png_problem(job.png, 160, 90) is None and "CPU-seconds total" in log
+    povrays = lambda: [p for p in psutil.Process().children(recursive=True)  # noqa: E731
+                       if "povray" in p.name() and p.status() != psutil.STATUS_ZOMBIE]
+    assert ("exit not awaited" in log) == unbuffered
+    assert bool(povrays()) == unbuffered            # still in its wait, for a moment
+    deadline = time.monotonic() + 10
+    while (povrays() or children._children) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not povrays() and not children._children   # it ended on its own, and was reaped

@@ -10,10 +10,11 @@ size needs, with valid filter bytes (tests/test_render_faults.py checks it again
 
 from __future__ import annotations
 
+import io
 import zlib
 from pathlib import Path
 
-__all__ = ["png_problem"]
+__all__ = ["png_problem", "png_bytes_problem"]
 
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 _CHANNELS = {0: 1, 2: 3, 3: 1, 4: 2, 6: 4}
@@ -44,6 +45,11 @@ def png_problem(path: str | Path, width: int, height: int) -> str | None:
             return _png_stream_problem(f, width, height)
     except OSError as exc:
         return f"cannot be read ({exc.strerror or exc})"
+
+
+def png_bytes_problem(data: bytes, width: int, height: int) -> str | None:
+    """:func:`png_problem` for a PNG held in memory."""
+    return _png_stream_problem(io.BytesIO(data), width, height)
 
 
 def _png_stream_problem(f, width: int, height: int) -> str | None:

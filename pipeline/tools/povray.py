@@ -40,6 +40,8 @@ import fcntl
 import hashlib
 import os
 import re
+import selectors
+import shutil
 import signal
 import socket
 import subprocess
@@ -50,7 +52,7 @@ from pathlib import Path
 from typing import Iterator
 
 from ..formats.files import read_text_or_none, write_atomic
-from ..formats.png import png_problem
+from ..formats.png import png_bytes_problem, png_problem
 from ..formats.workspace import Workspace, frame_name
 from .children import (Interrupted, check_stop, kill_process_group, register_child,
                        stop_requested, unregister_child)
@@ -263,45 +265,110 @@ def _frame_lock(job: FrameJob, blocking: bool) -> Iterator[bool]:
             fcntl.flock(handle, fcntl.LOCK_UN)
 
 
-def _run_povray(command: list[str], cwd: Path,
-                timeout: float | None) -> tuple[bytes, str, int, bool]:
+# POV-Ray 3.7's last statistics: the trace time and its CPU-seconds.  It prints them once the
+# image is written, then waits about 0.35 s for its threads before it says "POV-Ray finished"
+# and exits, idle: a frame whose statistics are out and whose image is whole is done then.
+_LAST_FIGURES = re.compile(rb"Trace Time:[^\n]*\n[^\n]*CPU-seconds total\n")
+# POV-Ray writes its image to standard output through C's buffered stream, which a pipe gets
+# whole only at the exit; unbuffered (coreutils' stdbuf, where there is one) it comes before
+# the statistics.  Without stdbuf every frame waits for POV-Ray's exit.
+_UNBUFFERED = ["stdbuf", "-o0"] if shutil.which("stdbuf") else []
+# How long a POV-Ray whose frame is done may take to exit before its group is killed.
+_EXIT_GRACE = 30.0
+
+
+def _run_povray(command: list[str], cwd: Path, timeout: float | None,
+                done=None) -> tuple[bytes, str, int | None, bool]:
     """Run POV-Ray in its own process group; returns (standard output, its messages (standard
     error), exit status, timed out).
 
-    On timeout the whole group is killed (POV-Ray and anything it started).
+    ``done(image)``, asked once POV-Ray's last statistics are out, says whether the frame is
+    whole: then this returns at once, with the status None, and POV-Ray's exit is awaited
+    beside the next frames (and its process group killed if it does not come).  On timeout
+    the whole group is killed (POV-Ray and anything it started).
     """
     try:
-        process = subprocess.Popen(command, cwd=cwd, stdin=subprocess.DEVNULL,
+        process = subprocess.Popen(_UNBUFFERED + command, cwd=cwd, stdin=subprocess.DEVNULL,
                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                    start_new_session=True)
     except FileNotFoundError:
         return b"", f"{command[0]}: command not found", 127, False
     except OSError as exc:
         return b"", f"{command[0]}: {exc.strerror or exc}", 126, False
-    timed_out = False
+    timed_out = ended_early = False
+    out, err = bytearray(), bytearray()
     try:
         register_child(process)     # inside the try: a signal here still kills it below
         try:
-            out, err = process.communicate(timeout=timeout)
+            ended_early = _read_until_done(process, out, err, timeout, done)
+            if not ended_early:
+                process.wait(timeout=None if timeout is None else 5)
         except subprocess.TimeoutExpired:
             timed_out = True
             kill_process_group(process)
             try:
-                out, err = process.communicate(timeout=5)
+                rest, more = process.communicate(timeout=5)
+                out += rest or b""
+                err += more or b""
             except subprocess.TimeoutExpired:   # something outside the group holds its pipes
-                out, err = b"", b""
                 process.wait()
-        return (out or b""), (err or b"").decode(errors="replace"), process.returncode, timed_out
+        return (bytes(out), bytes(err).decode(errors="replace"),
+                None if ended_early else process.returncode, timed_out)
     finally:
-        unregister_child(process)
-        if process.returncode is None:          # unwinding (a signal): never leave it running
-            kill_process_group(process)
-            with contextlib.suppress(subprocess.TimeoutExpired):
-                process.wait(timeout=5)
-        for stream in (process.stdout, process.stderr):
-            if stream is not None:
-                with contextlib.suppress(OSError):
-                    stream.close()
+        if ended_early and stop_requested() is None:
+            threading.Thread(target=_await_exit, args=(process,), daemon=True,
+                             name="POV-Ray's exit").start()
+        else:
+            _close(process)
+
+
+def _read_until_done(process: subprocess.Popen, out: bytearray, err: bytearray,
+                     timeout: float | None, done) -> bool:
+    """Read POV-Ray's output until both streams end (False) or ``done`` says its frame is
+    whole (True); subprocess.TimeoutExpired after ``timeout`` seconds."""
+    deadline = None if timeout is None else time.monotonic() + timeout
+    asked = False
+    with selectors.DefaultSelector() as streams:
+        streams.register(process.stdout, selectors.EVENT_READ, out)
+        streams.register(process.stderr, selectors.EVENT_READ, err)
+        while streams.get_map():
+            left = None if deadline is None else deadline - time.monotonic()
+            if left is not None and left <= 0:
+                raise subprocess.TimeoutExpired(process.args, timeout)
+            for key, _ in streams.select(left):
+                chunk = os.read(key.fd, 1 << 16)
+                if not chunk:
+                    streams.unregister(key.fileobj)
+                    continue
+                key.data.extend(chunk)
+                if (done is not None and not asked and key.data is err
+                        and _LAST_FIGURES.search(err)):
+                    asked = True            # once: the image is written before the figures
+                    if done(bytes(out)):
+                        return True
+    return False
+
+
+def _await_exit(process: subprocess.Popen) -> None:
+    """Let a POV-Ray whose frame is done finish on its own, then forget it."""
+    try:
+        process.communicate(timeout=_EXIT_GRACE)
+    except (subprocess.TimeoutExpired, OSError, ValueError):
+        pass
+    finally:
+        _close(process)
+
+
+def _close(process: subprocess.Popen) -> None:
+    unregister_child(process)
+    if process.returncode is None:          # unwinding (a signal), or hung: never leave it
+        kill_process_group(process)
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            process.wait(timeout=5)
+    for stream in (process.stdout, process.stderr):
+        if stream is not None:
+            with contextlib.suppress(OSError):
+                stream.close()
 
 
 def render_frame(job: FrameJob, *, threads: int = 1, retries: int = 0,
@@ -387,8 +454,13 @@ def _render_locked(job: FrameJob, digest: str, *, threads: int, retries: int,
             check_stop()
             attempt += 1
             started, began = time.monotonic(), time.time()
-            image, output, code, timed_out = _run_povray(command, scenes, timeout)
+            image, output, code, timed_out = _run_povray(
+                command, scenes, timeout,
+                done=lambda image: png_bytes_problem(image, width, height) is None)
             seconds = time.monotonic() - started
+            if code is None:        # whole, and its figures out: its exit is awaited beside
+                output += "(done: the image whole and the statistics out; exit not awaited)\n"
+                code = 0
             if code != 0 and image and b"\0" not in image:   # words, not (part of) an image
                 output = image.decode(errors="replace") + output
             if timed_out:

@@ -327,7 +327,7 @@ def _read_until_done(process: subprocess.Popen, out: bytearray, err: bytearray,
     """Read POV-Ray's output until both streams end (False) or ``done`` says its frame is
     whole (True); subprocess.TimeoutExpired after ``timeout`` seconds."""
     deadline = None if timeout is None else time.monotonic() + timeout
-    asked = False
+    figures = False
     with selectors.DefaultSelector() as streams:
         streams.register(process.stdout, selectors.EVENT_READ, out)
         streams.register(process.stderr, selectors.EVENT_READ, err)
@@ -341,11 +341,19 @@ def _read_until_done(process: subprocess.Popen, out: bytearray, err: bytearray,
                     streams.unregister(key.fileobj)
                     continue
                 key.data.extend(chunk)
-                if (done is not None and not asked and key.data is err
-                        and _LAST_FIGURES.search(err)):
-                    asked = True            # once: the image is written before the figures
-                    if done(bytes(out)):
-                        return True
+                if done is None:
+                    continue
+                if key.data is err and not figures:
+                    figures = _LAST_FIGURES.search(err) is not None
+                    if not figures:
+                        continue
+                elif not (figures and key.data is out):
+                    continue
+                # The figures are out: the image was written before them, though its last
+                # bytes may still be in the pipe, read in this round or the next.  Once POV-Ray
+                # says it has finished, its exit follows at once, and is awaited.
+                if b"POV-Ray finished" not in err and done(bytes(out)):
+                    return True
     return False
 
 

@@ -244,12 +244,17 @@ class Pipeline:
         another process, is seen by the next update after it."""
         outermost = not self._in_pass
         self._in_pass = True
+        finished = False
         try:
             yield self
+            finished = True
         finally:
             if outermost:
                 self._in_pass = False
                 self._up_to_date.clear()
+                # Work left running beside the stages (the path's pictures) is awaited once
+                # the pass is done: the report is written meanwhile.
+                self._finish_background(unwinding=not finished)
 
     def update(self, name: str, frames: list[int] | None = None, **options: Any) -> int:
         """Bring ``name`` and every stage before it up to date.
@@ -269,9 +274,8 @@ class Pipeline:
             return done
         finally:
             self._depth -= 1
-            if self._depth == 0:
-                if not self._in_pass:
-                    self._up_to_date.clear()
+            if self._depth == 0 and not self._in_pass:
+                self._up_to_date.clear()
                 self._finish_background(unwinding=not finished)
 
     def _load_while_the_loci_are_computed(self, goal: str) -> None:

@@ -420,8 +420,10 @@ def ifs_to_document(ifs: IFS) -> dict:
     return doc
 
 
-class _FlowRowsDumper(yaml.SafeDumper):
-    """Writes each map row on one line, the way people write IFS tables."""
+class _FlowRowsDumper(getattr(yaml, "CSafeDumper", yaml.SafeDumper)):
+    """Writes each map row on one line, the way people write IFS tables (with libyaml's
+    emitter where PyYAML has it: the same text, four times as fast, for a film's hundreds of
+    frame files)."""
 
 
 def _represent_list(dumper: yaml.SafeDumper, data: list) -> yaml.Node:

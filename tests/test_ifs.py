@@ -110,3 +110,19 @@ def test_chaos_game_is_seeded_and_on_the_attractor():
     assert np.all(a[:, 1] <= np.sqrt(3) * np.minimum(a[:, 0], 1 - a[:, 0]) + EDGE_SLACK)
     # map k put the point into its corner third
     assert np.all(a[maps_a == 1, 0] >= 0.5 - ROUNDING)
+
+
+def test_the_ifs_yaml_is_the_pure_python_emitters_text():
+    # Written with libyaml's emitter where PyYAML has it: the same text as PyYAML's own.
+    import yaml
+
+    from pipeline.formats import ifs_file
+
+    class PythonFlowRows(yaml.SafeDumper):
+        pass
+    PythonFlowRows.add_representer(list, ifs_file._represent_list)
+    for path in sorted((REPO / "configs" / "ifs").glob("*.yaml")):
+        ifs = ifs_file.load_ifs(path)
+        expected = yaml.dump(ifs_file.ifs_to_document(ifs), Dumper=PythonFlowRows,
+                             sort_keys=False, allow_unicode=True, width=120)
+        assert ifs_file.ifs_to_yaml(ifs) == expected, path

@@ -30,11 +30,12 @@ def attractor_image(ifs: IFS, *, size: int = 512, n_points: int = 400_000,
     palette = np.array([[0.12, 0.30, 0.62], [0.80, 0.30, 0.15], [0.15, 0.55, 0.30],
                         [0.60, 0.20, 0.60], [0.85, 0.60, 0.10], [0.10, 0.55, 0.60],
                         [0.45, 0.35, 0.20], [0.35, 0.35, 0.35]])
-    ink = np.zeros((size, size, 3))
-    count = np.zeros((size, size))
-    np.add.at(count, (row, col), 1.0)
-    for channel in range(3):
-        np.add.at(ink[..., channel], (row, col), palette[produced % len(palette), channel])
+    # Sums per pixel in the points' order (what np.add.at gives, several times faster).
+    pixel = row * size + col
+    count = np.bincount(pixel, minlength=size * size).astype(float).reshape(size, size)
+    ink = np.stack([np.bincount(pixel, weights=palette[produced % len(palette), channel],
+                                minlength=size * size) for channel in range(3)],
+                   axis=-1).reshape(size, size, 3)
     colour = ink / np.maximum(count, 1)[..., None]
     # Coverage on a log scale, so sparse parts of the attractor still show.
     alpha = np.log1p(count) / max(np.log1p(count).max(), 1e-12)

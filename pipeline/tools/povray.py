@@ -466,7 +466,8 @@ def _render_locked(job: FrameJob, digest: str, *, threads: int, retries: int,
                 command, scenes, timeout,
                 done=lambda image: png_bytes_problem(image, width, height) is None)
             seconds = time.monotonic() - started
-            if code is None:        # whole, and its figures out: its exit is awaited beside
+            whole = code is None    # checked whole, and its figures out: its exit is awaited
+            if whole:
                 output += "(done: the image whole and the statistics out; exit not awaited)\n"
                 code = 0
             if code != 0 and image and b"\0" not in image:   # words, not (part of) an image
@@ -474,7 +475,7 @@ def _render_locked(job: FrameJob, digest: str, *, threads: int, retries: int,
             if timed_out:
                 problem = f"timed out after {timeout:g} s"
             elif code == 0:
-                problem = _write_image(image, temp, width, height)
+                problem = _write_image(image, temp, None if whole else (width, height))
             else:
                 problem = None
             stopped = stop_requested()
@@ -501,15 +502,16 @@ def _render_locked(job: FrameJob, digest: str, *, threads: int, retries: int,
         temp.unlink(missing_ok=True)
 
 
-def _write_image(image: bytes, temp: Path, width: int, height: int) -> str | None:
+def _write_image(image: bytes, temp: Path, size: tuple[int, int] | None) -> str | None:
     """Write the PNG POV-Ray gave on standard output to ``temp``; what is wrong with it, or
-    None when it decodes completely at ``width`` x ``height``."""
+    None when it decodes completely at ``size`` (width, height; None: checked already, in
+    memory)."""
     try:
         with open(temp, "wb") as out:
             out.write(image)
     except OSError as exc:
         return f"its image could not be written to {temp}: {exc.strerror or exc}"
-    found = png_problem(temp, width, height)
+    found = size and png_problem(temp, *size)
     return found and f"POV-Ray exited 0 but its image {found}"
 
 

@@ -63,7 +63,7 @@ PLAN := $(OUTPUT)/.make/$(subst /,__,$(CONFIG))$(if $(QUALITY),.$(QUALITY)).mk
 # the new plan, finds the goal done and, restarted for the plan, says nothing of it (-s).
 # Not with -n, -q or -t, for which Make still makes the plan but must do nothing else.
 ONE_PROCESS_GOALS := correspondence locus path points scenes movie preview
-DRY_RUN := $(findstring n,$(firstword -$(MAKEFLAGS)))$(findstring q,$(firstword -$(MAKEFLAGS)))$(findstring t,$(firstword -$(MAKEFLAGS)))
+DRY_RUN := $(strip $(foreach flag,n q t,$(findstring $(flag),$(firstword -$(MAKEFLAGS)))))
 THEN := $(if $(DRY_RUN),,$(if $(filter 1,$(words $(MAKECMDGOALS))),$(filter $(ONE_PROCESS_GOALS),$(MAKECMDGOALS))))
 ifneq ($(and $(MAKE_RESTARTS),$(THEN)),)
 MAKEFLAGS += -s

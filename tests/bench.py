@@ -189,9 +189,9 @@ def povray_alone(root: Path, processes: int, *,
     flags = [a for a in command[1:] if not a.startswith(("+I", "+O"))]
     frames = len(logs)
 
-    def run(args: list[str]) -> tuple[float, float]:
-        # The film's own way, one frame a process: the PNG on standard output, written here.
-        picture = None if animation else Path(args.pop())
+    def run(job: tuple[list[str], Path | None]) -> tuple[float, float]:
+        # One frame a process, the film's way: the PNG on standard output, written here.
+        args, picture = job
         process = subprocess.Popen([command[0]] + args + flags, cwd=scenes,
                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE)
         said: list[bytes] = []
@@ -211,10 +211,11 @@ def povray_alone(root: Path, processes: int, *,
             driver = scenes / ".bench-animation.pov"
             driver.write_text('#include concat("frame_", str(frame_number, -4, 0), ".pov")\n')
             bounds = np.linspace(0, frames, processes + 1).round().astype(int)
-            jobs = [[f"+I{driver.name}", f"+O{folder}/b{i:02d}_.png", f"+KFI{a}", f"+KFF{b - 1}"]
+            jobs = [([f"+I{driver.name}", f"+O{folder}/b{i:02d}_.png", f"+KFI{a}",
+                      f"+KFF{b - 1}"], None)
                     for i, (a, b) in enumerate(zip(bounds[:-1], bounds[1:])) if b > a]
         else:
-            jobs = [[f"+Iframe_{k:04d}.pov", "+O-", f"{folder}/f{k:04d}.png"]
+            jobs = [([f"+Iframe_{k:04d}.pov", "+O-"], Path(folder, f"f{k:04d}.png"))
                     for k in range(frames)]
         started = time.perf_counter()
         try:

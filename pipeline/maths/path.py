@@ -29,8 +29,8 @@ from .locus import Locus
 
 __all__ = ["PlannedPath", "Route", "plan_path", "plan_route", "ease_in_out", "ROUTES",
            "END_RADIUS", "MAX_DETOUR", "node_clearance", "point_clearance", "near_ends",
-           "widest_bottleneck", "route_width", "load_route_tools", "load_route_search", "polyline_length",
-           "along_polyline"]
+           "widest_bottleneck", "route_width", "load_route_tools", "load_route_search",
+           "polyline_length", "along_polyline"]
 
 ROUTES = ("roomy", "shortest")
 # Frames within this (u, v) distance of a segment's end do not count towards its bottleneck.

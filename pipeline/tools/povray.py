@@ -49,7 +49,7 @@ import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterator
+from typing import Callable, Iterator
 
 from ..formats.files import read_text_or_none, write_atomic
 from ..formats.png import png_bytes_problem, png_problem
@@ -278,7 +278,7 @@ _EXIT_GRACE = 30.0
 
 
 def _run_povray(command: list[str], cwd: Path, timeout: float | None,
-                done=None) -> tuple[bytes, str, int | None, bool]:
+                done: Callable[[bytes], bool]) -> tuple[bytes, str, int | None, bool]:
     """Run POV-Ray in its own process group; returns (standard output, its messages (standard
     error), exit status, timed out).
 
@@ -341,8 +341,6 @@ def _read_until_done(process: subprocess.Popen, out: bytearray, err: bytearray,
                     streams.unregister(key.fileobj)
                     continue
                 key.data.extend(chunk)
-                if done is None:
-                    continue
                 if key.data is err and not figures:
                     figures = _LAST_FIGURES.search(err) is not None
                     if not figures:
@@ -475,7 +473,9 @@ def _render_locked(job: FrameJob, digest: str, *, threads: int, retries: int,
             if timed_out:
                 problem = f"timed out after {timeout:g} s"
             elif code == 0:
-                problem = _write_image(image, temp, None if whole else (width, height))
+                found = None if whole else png_bytes_problem(image, width, height)
+                problem = (f"POV-Ray exited 0 but its image {found}" if found
+                           else _write_image(image, temp))
             else:
                 problem = None
             stopped = stop_requested()
@@ -502,17 +502,15 @@ def _render_locked(job: FrameJob, digest: str, *, threads: int, retries: int,
         temp.unlink(missing_ok=True)
 
 
-def _write_image(image: bytes, temp: Path, size: tuple[int, int] | None) -> str | None:
-    """Write the PNG POV-Ray gave on standard output to ``temp``; what is wrong with it, or
-    None when it decodes completely at ``size`` (width, height; None: checked already, in
-    memory)."""
+def _write_image(image: bytes, temp: Path) -> str | None:
+    """Write the PNG POV-Ray gave on standard output (checked whole) to ``temp``; None, or
+    why it could not be written."""
     try:
         with open(temp, "wb") as out:
             out.write(image)
     except OSError as exc:
         return f"its image could not be written to {temp}: {exc.strerror or exc}"
-    found = size and png_problem(temp, *size)
-    return found and f"POV-Ray exited 0 but its image {found}"
+    return None
 
 
 def _message_tail(output: str) -> str:

@@ -27,6 +27,10 @@ ifeq ($(origin JOBS),undefined)
 JOBS := $(shell nproc 2>/dev/null || echo 2)
 endif
 SETUP := $(VENV)/.installed
+# The chaos game's and the density renderer's loops compiled ahead of time
+# (pipeline/maths/native.py): a process loads them in a millisecond instead of numba in 0.5 s.
+KERNEL_SOURCES := $(addprefix pipeline/maths/,chaos.py splat.py native.py native_build.py)
+KERNELS := pipeline/maths/__pycache__/kernels.stamp
 # Every film starts two or more Python processes, each importing most of the package: where the
 # environment says not to write bytecode (PYTHONDONTWRITEBYTECODE, common in containers), each
 # of them compiled it all again, 0.2-0.3 s before the first POV-Ray.  The caches go to the
@@ -76,7 +80,7 @@ include $(PLAN)
 # another -j; the plan rewrites the stage keys whose inputs changed, which makes Make restart.
 $(PLAN): $(if $(PLAN_DEPS),$(wildcard $(PLAN_DEPS)),FORCE) \
          $(if $(filter-out $(wildcard $(PLAN_DEPS)),$(PLAN_DEPS)),FORCE) \
-         $(if $(filter $(JOBS),$(PLAN_JOBS)),,FORCE) | $(SETUP) tools
+         $(if $(filter $(JOBS),$(PLAN_JOBS)),,FORCE) | $(SETUP) $(KERNELS) tools
 	$(if $(THEN),,@)$(strip $(PIPE) plan $(CONFIG) --output $(OUTPUT) --makefile $@ --jobs $(JOBS) \
 	    $(QFLAG) $(if $(THEN),--then $(THEN)))
 endif
@@ -91,9 +95,9 @@ help:
 	@echo
 	@grep -E '^## ' $(MAKEFILE_LIST) | sed -e 's/^## /  /' -e 's/: /\t/' | expand -t 14
 
-## setup: create .venv with the pinned Python packages and install POV-Ray and ffmpeg
+## setup: create .venv with the pinned Python packages, compile the loops, install POV-Ray and ffmpeg
 .PHONY: setup
-setup: $(SETUP) tools
+setup: $(SETUP) $(KERNELS) tools
 
 # The package itself is installed editable (the checkout is what runs), with the venv's own
 # setuptools, so setting up fetches nothing but the pinned packages.
@@ -102,6 +106,12 @@ $(SETUP): requirements.txt pyproject.toml
 	$(VENV)/bin/pip install --quiet --disable-pip-version-check -r requirements.txt
 	$(VENV)/bin/pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
 	touch $@
+
+# Built again when a loop's source changes (or the packages); a process never loads a build for
+# other sources (its name carries their digest), and where none can be built numba's JIT serves.
+$(KERNELS): $(KERNEL_SOURCES) $(SETUP)
+	$(PY) -m pipeline.maths.native_build
+	@touch $@
 
 ## tools: install Debian's povray and ffmpeg when missing (as root; otherwise say how)
 .PHONY: tools
@@ -127,12 +137,12 @@ clean:
 
 ## test: run the test suite, golden frames included
 .PHONY: test
-test: $(SETUP) tools test-tools
+test: $(SETUP) $(KERNELS) tools test-tools
 	$(PY) -m pytest -q
 
 ## test-fast: the tests that need neither POV-Ray nor ffmpeg (about a minute)
 .PHONY: test-fast
-test-fast: $(SETUP)
+test-fast: $(SETUP) $(KERNELS)
 	$(PY) -m pytest -q -m "not slow"
 
 ## test-tools: install Debian's chromium when missing (the report page's browser test)
@@ -148,12 +158,12 @@ test-tools:
 ## golden: re-render the golden-frame references (the only thing that rewrites them;
 ##   CASES="loop-shapes or loop-clouds" limits it to some cases, as pytest -k does)
 .PHONY: golden
-golden: $(SETUP) tools
+golden: $(SETUP) $(KERNELS) tools
 	PIPELINE_REGENERATE_GOLDEN=1 $(PY) -m pytest -q -m golden $(if $(CASES),-k "$(CASES)")
 
 ## bench: time the stages (locus cells/s, movie per stage, render scaling)
 .PHONY: bench
-bench: $(SETUP) tools
+bench: $(SETUP) $(KERNELS) tools
 	$(PY) -m tests.bench
 
 .PHONY: FORCE

@@ -6,6 +6,7 @@ Run alone as ``python -m tests.bench_chaos``; ``tests/bench.py`` calls ``bench_c
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import time
@@ -56,12 +57,16 @@ print(time.perf_counter() - started, (rss() - before) / 1024)
 """
 
 
-def _first_use() -> tuple[float, float]:
-    """Seconds and MiB a fresh process spends importing numba and loading the cached kernels
-    (the first of two runs fills numba's cache if this checkout has none yet)."""
-    subprocess.run([sys.executable, "-c", _FIRST_USE], cwd=REPO, check=True, capture_output=True)
+def _first_use(kernels: str) -> tuple[float, float]:
+    """Seconds and MiB a fresh process spends loading the compiled loop: ``native``, built
+    ahead of time, or ``jit``, numba's import and its cached kernels (the first of two runs
+    fills numba's cache if this checkout has none yet)."""
+    from pipeline.maths import native
+    env = {**os.environ, native.ENVIRONMENT: kernels}
+    subprocess.run([sys.executable, "-c", _FIRST_USE], cwd=REPO, check=True, capture_output=True,
+                   env=env)
     result = subprocess.run([sys.executable, "-c", _FIRST_USE], cwd=REPO, check=True,
-                            capture_output=True, text=True)
+                            capture_output=True, text=True, env=env)
     seconds, mib = result.stdout.split()
     return float(seconds), float(mib)
 
@@ -86,9 +91,16 @@ def bench_chaos_game() -> None:
     print(f"- {FRAME_POINTS:,} points a call (a default frame, 2-D, 3 maps, burn-in included): "
           f"{rate / 1e6:.1f} M points/s compiled, numpy {reference / 1e6:.1f} M points/s "
           f"({rate / reference:.1f} x)")
-    seconds, mib = _first_use()
-    print(f"- loading numba and the cached kernels: {seconds:.2f} s and {mib:.0f} MiB a process; "
-          f"a process that has not loaded them plays calls under {COMPILED_MIN_POINTS:,} "
+    from pipeline.maths import native
+    jit_seconds, jit_mib = _first_use("jit")
+    if native.load() is not None:
+        seconds, mib = _first_use("native")
+        print(f"- loading the loop compiled ahead of time: {seconds:.3f} s and {mib:.0f} MiB a "
+              f"process (numba's JIT from its cache: {jit_seconds:.2f} s and {jit_mib:.0f} MiB)")
+    else:
+        print(f"- loading numba and the cached kernels: {jit_seconds:.2f} s and {jit_mib:.0f} MiB "
+              "a process (no loop compiled ahead of time here: see pipeline/maths/native.py)")
+    print(f"- a process that has not loaded the loop plays calls under {COMPILED_MIN_POINTS:,} "
           "points with numpy")
 
 

@@ -239,8 +239,11 @@ def bench_side_by_side() -> None:
         print(f"- {label:<38} {seconds:6.3f} s a frame (CPU {cpu:.3f} s){versus}")
     bare = best_run([sys.executable, "-c", "import numpy"], cwd=REPO)[0]
     loops = best_run([sys.executable, "-c", _LOAD_LOOPS], cwd=REPO)[0] - bare
-    print(f"  (of a fresh process, {bare:.2f} s is Python with numpy and {loops:.2f} s numba with "
-          "the compiled loops, which a film's process pays once)")
+    from pipeline.maths import native
+    how = ("loading the loops compiled ahead of time" if native.load() is not None
+           else "numba with the compiled loops")
+    print(f"  (of a fresh process, {bare:.2f} s is Python with numpy and {loops:.2f} s {how}, "
+          "which a film's process pays once)")
     ours = read_image(OUTPUT / "ours.png")[..., :3]
     if reference:
         plain, default = (read_image(OUTPUT / name)[..., :3]

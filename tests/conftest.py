@@ -42,3 +42,35 @@ def write(tmp_path):
         path.write_text(text)
         return path
     return _write
+
+
+# The ways the compiled loops load (pipeline/maths/native.py): built ahead of time, or numba's
+# JIT (PIPELINE_KERNELS=jit).  Tests of the loops play both.
+KERNEL_KINDS = ("native", "jit")
+
+
+def require_native_kernels():
+    """The module of loops built ahead of time, built now if this checkout has none for its
+    sources (``make setup`` builds it); skipped, with the reason, where it cannot be built."""
+    from pipeline.maths import native
+    module = native.load()
+    if module is None:
+        built = subprocess.run([sys.executable, "-m", "pipeline.maths.native_build"],
+                               cwd=REPO, capture_output=True, text=True,
+                               env={k: v for k, v in os.environ.items()
+                                    if k != native.ENVIRONMENT})
+        native._looked = False
+        module = native.load()
+        if module is None:
+            pytest.skip("the loops could not be compiled ahead of time here: "
+                        + (built.stderr.strip() or built.stdout.strip()))
+    return module
+
+
+def kernel_environment(kind: str) -> dict:
+    """The environment of a child process whose loops load the ``kind`` way."""
+    from pipeline.maths import native
+    if kind == "native":
+        require_native_kernels()
+        return {k: v for k, v in os.environ.items() if k != native.ENVIRONMENT}
+    return {**os.environ, native.ENVIRONMENT: "jit"}

@@ -25,7 +25,7 @@ import pytest
 from pipeline.formats.ifs_file import load_ifs
 from pipeline.maths.ifs import IFS, _chaos_game_numpy, chaos_game, default_weights
 
-from .conftest import REPO
+from .conftest import KERNEL_KINDS, REPO, kernel_environment
 
 LIBRARY = sorted(p.stem for p in (REPO / "configs" / "ifs").glob("*.yaml"))
 GOLDEN_CASES = sorted(p.name for p in (REPO / "tests" / "golden").iterdir() if p.is_dir())
@@ -223,23 +223,29 @@ def _forked_workers() -> dict:
 
 def _child_main(out: str) -> None:
     """Load the compiled loop for every size, play everything, write the report as JSON."""
+    from pipeline.maths import chaos
     from pipeline.maths import ifs as ifs_module
     ifs_module.COMPILED_MIN_POINTS = 0
     ifs_module.load_compiled_chaos_game()
-    report = {"cases": {name: _play_case(spec) for name, spec in CASES.items()},
+    report = {"loaded": "jit" if "numba" in sys.modules else "native",
+              "kernel": type(chaos._block_2d).__name__,
+              "cases": {name: _play_case(spec) for name, spec in CASES.items()},
               "choices": _play_choices(),
               "coherence": {str(d): _coherence(d) for d in (2, 3)},
               "forked": _forked_workers()}
     Path(out).write_text(json.dumps(report))
 
 
-@pytest.fixture(scope="module")
-def compiled_results(tmp_path_factory) -> dict:
+@pytest.fixture(scope="module", params=KERNEL_KINDS)
+def compiled_results(request, tmp_path_factory) -> dict:
+    """Every case played by the loops built ahead of time, and by numba's JIT."""
     out = tmp_path_factory.mktemp("chaos") / "report.json"
     subprocess.run([sys.executable, "-c",
                     f"from tests.test_chaos import _child_main; _child_main({str(out)!r})"],
-                   cwd=REPO, check=True)
-    return json.loads(out.read_text())
+                   cwd=REPO, check=True, env=kernel_environment(request.param))
+    report = json.loads(out.read_text())
+    assert report["loaded"] == request.param, report["kernel"]
+    return report
 
 
 def _assert_bit_identical(result: dict) -> None:
@@ -375,7 +381,7 @@ print(json.dumps({"digests": digests,
 def _digests_in_a_fresh_process(cache_dir: Path) -> dict:
     result = subprocess.run([sys.executable, "-c", _DIGEST_SCRIPT], cwd=REPO, check=True,
                             capture_output=True, text=True,
-                            env={**os.environ, "NUMBA_CACHE_DIR": str(cache_dir)})
+                            env={**kernel_environment("jit"), "NUMBA_CACHE_DIR": str(cache_dir)})
     return json.loads(result.stdout)
 
 
@@ -394,18 +400,23 @@ def test_compiled_and_cached_kernels_give_the_same_points(tmp_path):
     assert compiled["digests"] == expected
 
 
-def test_numba_is_loaded_only_by_a_large_chaos_game():
+@pytest.mark.parametrize("kind", KERNEL_KINDS)
+def test_the_compiled_loop_is_loaded_only_by_a_large_chaos_game(kind):
     # Start-up, small games (a bounding box, the map pairing, a default frame) stay with numpy;
-    # the first call of COMPILED_MIN_POINTS points loads numba, then every call uses it.
+    # the first call of COMPILED_MIN_POINTS points loads the compiled loop, then every call
+    # uses it.  Built ahead of time, it brings no numba into the process at all.
     code = ("import sys, pipeline.cli, pipeline.maths.ifs as m, pipeline.stages.points; "
             "assert 'numba' not in sys.modules, 'numba imported at start-up'; "
             "import numpy as np; from pipeline.formats.ifs_file import load_ifs; "
             "ifs = load_ifs('configs/ifs/koch.yaml'); "
             "m.attractor_bbox(ifs); m.chaos_game(ifs, 30000, rng=np.random.default_rng(0)); "
+            "assert m._compiled_loop is None, 'compiled loop loaded by a small game'; "
             "assert 'numba' not in sys.modules, 'numba imported by a small game'; "
             "m.chaos_game(ifs, m.COMPILED_MIN_POINTS, rng=np.random.default_rng(0)); "
-            "assert 'numba' in sys.modules and m._compiled_loop is not None")
-    subprocess.run([sys.executable, "-c", code], cwd=REPO, check=True)
+            "assert m._compiled_loop is not None; "
+            f"assert ('numba' in sys.modules) == {kind == 'jit'}, sorted(sys.modules)")
+    subprocess.run([sys.executable, "-c", code], cwd=REPO, check=True,
+                   env=kernel_environment(kind))
 
 
 def test_this_process_has_not_loaded_numba():

@@ -13,7 +13,7 @@ from pipeline.scene.flame import (CHAINS, CHUNK, accumulate_density, film_bounds
                                   piece_colours, projection, render_density, tone_map,
                                   view_rotation)
 
-from .conftest import REPO, make_ifs
+from .conftest import KERNEL_KINDS, REPO, make_ifs, require_native_kernels
 
 WIDTH, HEIGHT, SPP = 96, 72, 20
 # Mean absolute pixel difference (of [0, 1] values) a 1e-9 change of the maps may cause: a few
@@ -110,7 +110,7 @@ def test_colour_blends_along_the_orbit_as_flam3():
     assert cells[..., 3].tolist() == [[1.0, 1.0, 1.0]]
 
 
-def test_points_outside_the_bounds_are_dropped_not_wrapped():
+def test_points_outside_the_bounds_are_dropped_not_wrapped(compiled_splat):
     # bounds (0, 0)-(2, 1) on 4 x 2 cells: cell size 0.5.
     frame = np.array([0.0, 2.0, 1.0, 2.0])
     points = np.array([[0.0, 1.0],            # the top-left corner: cell (0, 0)
@@ -119,7 +119,7 @@ def test_points_outside_the_bounds_are_dropped_not_wrapped():
                        [2.1, 0.5],            # one cell past it (would wrap into column 0)
                        [4.1, 0.5], [-0.1, 0.5], [1.0, 1.0001], [1.0, -0.2],
                        [np.nan, 0.5], [np.inf, 0.5]])
-    for loop in (splat._splat_numpy, _compiled()):
+    for loop in (splat._splat_numpy, compiled_splat):
         cells = np.zeros((2, 4, 4), dtype=np.float32)
         loop(points, np.zeros(len(points), np.uint8), np.eye(2), frame,
              np.ones((1, 3), np.float32), np.float32(1.0), len(points),
@@ -142,7 +142,7 @@ def test_a_half_frame_keeps_exactly_the_points_inside_it(sierpinski):
     assert cells[:, -1, 3].sum() > 0                # the cut edge is not empty, nor wrapped
 
 
-def test_the_compiled_loop_matches_numpy_bit_for_bit():
+def test_the_compiled_loop_matches_numpy_bit_for_bit(compiled_splat):
     ifs = load_ifs(REPO / "configs/ifs/sierpinski-tetrahedron.yaml")
     points, maps = chaos_game(ifs, 30000, rng=np.random.default_rng(3), chains=CHAINS)
     view = view_rotation(30.0, 20.0)[:2].copy()
@@ -153,7 +153,7 @@ def test_the_compiled_loop_matches_numpy_bit_for_bit():
         by_numpy = np.zeros((50, 70, 4), dtype=np.float32)
         splat._splat_numpy(*arguments, np.zeros((CHAINS, 3), np.float32), by_numpy)
         compiled = np.zeros_like(by_numpy)
-        _compiled()(*arguments, np.zeros((CHAINS, 3), np.float32), compiled)
+        compiled_splat(*arguments, np.zeros((CHAINS, 3), np.float32), compiled)
         assert by_numpy[..., 3].sum() > 1000
         assert np.array_equal(by_numpy, compiled), speed
 
@@ -271,6 +271,10 @@ def test_projection_defaults_to_the_first_two_axes():
     assert projection(view_rotation(10, 20), 3).shape == (2, 3)
 
 
-def _compiled():
-    splat.load()
-    return splat._splat_loop
+@pytest.fixture(params=KERNEL_KINDS)
+def compiled_splat(request):
+    """The splat loop built ahead of time, and compiled by numba's JIT."""
+    if request.param == "native":
+        return require_native_kernels().splat_loop
+    import numba
+    return numba.njit(splat._SIGNATURE, nogil=True)(splat._splat_python)

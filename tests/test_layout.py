@@ -63,9 +63,12 @@ def test_no_import_cycles():
 @pytest.mark.parametrize("module", [m for m in modules() if m.startswith("pipeline.maths.")])
 def test_the_maths_imports_no_io(module):
     assert not third_party_imports(module) & NOT_IN_MATHS, module
+    # native finds its built module by a digest of the loops' sources (hashlib, pathlib) and
+    # native_build compiles it (numba.pycc, timed and reported in one line).
     assert third_party_imports(module) <= {"numpy", "scipy", "numba", "dataclasses", "typing",
                                            "itertools", "math", "multiprocessing", "os",
-                                           "concurrent", "importlib"}
+                                           "concurrent", "importlib", "hashlib", "pathlib",
+                                           "types", "sys", "time", "warnings"}
 
 
 def test_fast_paths_load_no_third_party_library():

@@ -4,9 +4,11 @@
 ``COMPILED_MIN_POINTS`` points (or ``load_compiled_chaos_game``) has loaded the kernels, so
 commands that never play a large chaos game never load numba; so does the pacing's game of many
 2- or 3-D IFS with one set of draws (``run_family``, ``pipeline.maths.pacing``) once they are
-loaded.  They are compiled once per checkout and cached next to this file (``cache=True``,
-numba's ``__pycache__``); a process that loads them before forking hands the compiled code to
-its workers.
+loaded.  They are built ahead of time into an extension module by ``make setup``
+(``pipeline.maths.native``), which a process loads in a millisecond without numba; where it is
+not built for this file's source, numba's JIT compiles them once per checkout and caches them
+next to this file (``cache=True``, numba's ``__pycache__``).  A process that loads them before
+forking hands the compiled code to its workers.
 
 Bit for bit the numpy version (``ifs._chaos_game_numpy``), for the same generator state:
 
@@ -54,13 +56,23 @@ _loaded = False
 
 
 def load() -> None:
-    """Compile the kernels, or load them from numba's cache, once per process.
+    """Load the kernels built ahead of time, else compile them or load them from numba's
+    cache, once per process.
 
-    Cached on disk next to this file (numba's ``__pycache__``, else the user's cache folder);
+    The module built ahead of time (``pipeline.maths.native``) loads in a millisecond; numba's
+    cache is on disk next to this file (its ``__pycache__``, else the user's cache folder), or
     in memory only where no cache folder is writable, rather than failing.
     """
     global _loaded
     if _loaded:
+        return
+    from . import native
+    built = native.load()
+    if built is not None:
+        # Compiled ahead of time (``pipeline.maths.native``): no numba in this process.
+        for name in _SIGNATURES:
+            globals()[name] = getattr(built, "chaos" + name)
+        _loaded = True
         return
     import numba
     for name, signature in _SIGNATURES.items():

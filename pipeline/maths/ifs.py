@@ -24,9 +24,10 @@ __all__ = [
     "attractor_bbox",
 ]
 
-# Loading numba and the compiled loop costs a process about 0.5 s and 130 MB; below this many
-# points a call numpy's loop takes under 0.1 s, so the compiled loop is loaded only by a call of
-# at least this many points (or by load_compiled_chaos_game), and then serves every call.
+# Loading the compiled loop with numba's JIT costs a process about 0.5 s and 130 MB (built ahead
+# of time, pipeline.maths.native, a millisecond); below this many points a call numpy's loop
+# takes under 0.1 s, so the compiled loop is loaded only by a call of at least this many points
+# (or by load_compiled_chaos_game), and then serves every call.
 COMPILED_MIN_POINTS = 1_000_000
 _compiled_loop = None  # pipeline.maths.chaos.run_chaos_game, once loaded
 

@@ -37,17 +37,24 @@ _loaded = False
 
 
 def load() -> None:
-    """Compile the loop, or load it from numba's cache, once per process."""
+    """Load the loop built ahead of time (``pipeline.maths.native``), else compile it or load
+    it from numba's cache, once per process."""
     global _loaded, _splat_loop
     if _loaded:
         return
+    from . import native
+    built = native.load()
+    if built is not None:
+        _splat_loop = built.splat_loop
+        _loaded = True
+        return
     import numba
     try:
-        _splat_loop = numba.njit(_SIGNATURE, cache=True, nogil=True)(_splat_loop)
+        _splat_loop = numba.njit(_SIGNATURE, cache=True, nogil=True)(_splat_python)
     except RuntimeError as error:
         if "no locator available" not in str(error):
             raise
-        _splat_loop = numba.njit(_SIGNATURE, nogil=True)(_splat_loop)
+        _splat_loop = numba.njit(_SIGNATURE, nogil=True)(_splat_python)
     _loaded = True
 
 
@@ -113,6 +120,10 @@ def _splat_loop(points, maps, view, frame, colours, speed, chains, state, cells)
                 flat[cell + 1] += green
                 flat[cell + 2] += blue
                 flat[cell + 3] += one
+
+
+# The plain function, whatever load() puts in its place: the one numba compiles.
+_splat_python = _splat_loop
 
 
 def _splat_numpy(points, maps, view, frame, colours, speed, chains, state, cells):

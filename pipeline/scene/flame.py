@@ -58,7 +58,8 @@ Cost
 Linear in the samples: at 480 x 360 and 50 samples per pixel (8.6 M points) a frame takes about
 0.17 s of one core here once numba's loops are loaded (the chaos game 0.06 s, the splat 0.08 s,
 the tone map 0.02 s; writing the PNG another 0.02 s), against 0.31 s for ``flam3-render`` on one
-thread with its start; loading numba costs a process about 0.5 s once
+thread with its start; loading the loops costs a process a millisecond where ``make setup`` built
+them ahead of time (``pipeline.maths.native``), about 0.5 s with numba's JIT
 (``tests/bench_preview.py``).  Density estimation adds about 0.5 s a frame.
 
 References

@@ -350,10 +350,19 @@ def test_the_partials_of_a_killed_run_are_removed_by_the_next(tmp_path):
 # --- 5. one frame, one render, however many runs -------------------------------------------------
 
 def _counting_povray(tmp_path: Path) -> tuple[Path, Path]:
+    # A file per call, not a line appended to one: POV-Ray runs unbuffered (stdbuf -o0), and
+    # so does this stand-in's echo, whose line and newline two calls at once would interleave.
     counter = tmp_path / "renders"
-    fake = fake_povray(tmp_path / "povray", f'echo "$scene" >> {shlex.quote(str(counter))}\n'
+    counter.mkdir()
+    fake = fake_povray(tmp_path / "povray",
+                       f'mktemp -p {shlex.quote(str(counter))} "$scene.XXXXXX" >/dev/null\n'
                        f'exec {shlex.quote(REAL_POVRAY)} "$@"\n')
     return fake, counter
+
+
+def _rendered(counter: Path) -> list[str]:
+    """The scenes the counting stand-in was called for, one entry per call, sorted."""
+    return sorted(p.name.rsplit(".", 1)[0] for p in counter.iterdir())
 
 
 def test_two_concurrent_renders_render_each_frame_once(tmp_path):
@@ -367,7 +376,7 @@ def test_two_concurrent_renders_render_each_frame_once(tmp_path):
                  for _ in range(2)]
     outputs = [p.communicate(timeout=120)[1] for p in processes]
     assert all(p.returncode == 0 for p in processes), outputs
-    assert sorted(counter.read_text().split()) == [f"frame_{k:04d}.pov" for k in range(9)]
+    assert _rendered(counter) == [f"frame_{k:04d}.pov" for k in range(9)]
     frames = out / NAME / "frames"
     assert all(png_problem(frames / f"frame_{k:04d}.png", 160, 90) is None for k in range(9))
 
@@ -385,7 +394,7 @@ def test_two_render_frame_commands_share_their_frames(tmp_path):
                                   env={**os.environ, "POVRAY": str(fake)}) for _ in range(2)]
     outputs = [p.communicate(timeout=120)[1] for p in processes]
     assert all(p.returncode == 0 for p in processes), outputs
-    assert sorted(counter.read_text().split()) == [f"frame_{k:04d}.pov" for k in range(4)]
+    assert _rendered(counter) == [f"frame_{k:04d}.pov" for k in range(4)]
 
 
 # --- 6. POV-Ray's render state files do not pile up -----------------------------------------------

@@ -20,12 +20,16 @@ def contact_frames(frames: int, count: int) -> list[int]:
 def contact_sheet(images: list[Path], sheet: Path, *, columns: int, gap: int = 4,
                   background: float = 0.1) -> None:
     """Tile the images in a grid (row by row, in order) and write the sheet."""
-    tiles = [read_image(path)[..., :3] for path in images]
+    # The frames' own 8-bit values, tiled as they are (as floats they came back to the same
+    # bytes, through three copies of a sheet four times the size of the frames).
+    tiles = [read_image(path, as_bytes=True)[..., :3] for path in images]
     height, width = tiles[0].shape[:2]
     columns = max(1, min(columns, len(tiles)))
     rows = -(-len(tiles) // columns)
+    # The background's byte as write_image rounds a float32 value.
+    shade = np.clip(np.rint(np.float64(np.float32(background)) * 255.0), 0, 255)
     canvas = np.full((rows * height + (rows + 1) * gap, columns * width + (columns + 1) * gap, 3),
-                     background, dtype=np.float32)
+                     shade, dtype=np.uint8)
     for k, tile in enumerate(tiles):
         r, c = divmod(k, columns)
         y, x = gap + r * (height + gap), gap + c * (width + gap)

@@ -28,20 +28,21 @@ def _errors(item) -> str:
     return item.geterror() if (flag() if callable(flag) else flag) else ""
 
 
-def read_image(path: str | Path) -> np.ndarray:
-    """Pixels as a float32 (height, width, channels) array in [0, 1]."""
+def read_image(path: str | Path, *, as_bytes: bool = False) -> np.ndarray:
+    """Pixels as a float32 (height, width, channels) array in [0, 1], or with ``as_bytes``
+    an 8-bit image's own values as uint8."""
     image = oiio.ImageInput.open(str(path))
     if image is None:
         raise OSError(f"{path}: cannot be read as an image ({_one_line(oiio.geterror())})")
     try:
-        pixels = image.read_image(format="float")
+        pixels = image.read_image(format="uint8" if as_bytes else "float")
         error = _errors(image)
     finally:
         image.close()
     if pixels is None or error:
         raise OSError(f"{path}: cannot be read as an image "
                       f"({_one_line(error or oiio.geterror()) or 'no pixels'})")
-    return np.asarray(pixels, dtype=np.float32)
+    return np.asarray(pixels, dtype=np.uint8 if as_bytes else np.float32)
 
 
 def image_problem(path: str | Path, width: int, height: int) -> str | None:
@@ -101,8 +102,12 @@ def write_image(path: str | Path, pixels: np.ndarray, *, compression: int | None
         ok = bool(out.close()) and ok
         error = error or _errors(out)
         if ok and not error:
-            # Read back: what is renamed into place must be the whole image.
-            error = image_problem(temp, width, height) or ""
+            # Read back: what is renamed into place must be the whole image.  A PNG's check
+            # inflates all of it and checks every chunk, which is complete for a file this
+            # library has just written (decoding it again as well took the contact sheet
+            # 0.08 s, after the last frame).
+            error = (png_problem(temp, width, height) if Path(path).suffix.lower() == ".png"
+                     else image_problem(temp, width, height)) or ""
         if not ok or error:
             refused = _system_refusal(temp)
             if refused is not None:

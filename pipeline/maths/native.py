@@ -1,7 +1,8 @@
 """The compiled loops, built ahead of time into one extension module (numba's ``pycc``).
 
 numba compiles the chaos game's kernels (``chaos``) and the density renderer's splat
-(``splat``) at their first use and caches the machine code next to their files.  Loading that
+(``splat``) at their first use and caches the machine code next to their files; the cloud
+style's slab (``slab``) has no other compiled form (numpy writes the same bytes without it).  Loading that
 cache still costs a fresh process about 0.5 s of a core and 100 MB: numba's import, then its
 compiler's registries, which it loads before it looks in the cache.  Every film pays it before
 its first frame, and every preview before its first picture.  So ``make setup`` also builds
@@ -42,8 +43,9 @@ EXPORTS = (("chaos", "_choose", "chaos_choose"),
            ("chaos", "_block_2d", "chaos_block_2d"),
            ("chaos", "_block_3d", "chaos_block_3d"),
            ("chaos", "_block_nd", "chaos_block_nd"),
-           ("splat", "_splat_python", "splat_loop"))
-_SOURCES = ("chaos.py", "splat.py", "native.py", "native_build.py")
+           ("splat", "_splat_python", "splat_loop"),
+           ("slab", "_slab_loop", "slab_volume"))
+_SOURCES = ("chaos.py", "splat.py", "slab.py", "native.py", "native_build.py")
 # Set to "jit" to compile with numba's JIT even where the module is built.
 ENVIRONMENT = "PIPELINE_KERNELS"
 

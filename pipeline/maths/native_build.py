@@ -10,7 +10,7 @@ import sys
 import time
 from pathlib import Path
 
-from . import chaos, splat
+from . import chaos, slab, splat
 from .native import EXPORTS, FOLDER, load, module_path
 
 __all__ = ["build", "main"]
@@ -29,7 +29,9 @@ def build(folder: Path = FOLDER) -> Path:
         from numba.pycc import CC
     if chaos._loaded or splat._loaded:
         raise RuntimeError("build the loops in a process that has not loaded them")
-    modules = {"chaos": chaos, "splat": splat}
+    modules = {"chaos": chaos, "splat": splat, "slab": slab}
+    signatures = {"chaos": chaos._SIGNATURES, "splat": {"_splat_python": splat._SIGNATURE},
+                  "slab": {"_slab_loop": slab.SIGNATURE}}
     target = module_path(folder)
     name = target.name.split(".", 1)[0]
     folder.mkdir(parents=True, exist_ok=True)
@@ -37,19 +39,18 @@ def build(folder: Path = FOLDER) -> Path:
     scratch.mkdir(exist_ok=True)
     # The kernels call _choose by its global name: there it must be numba's function, inlined
     # as the JIT inlines it (put back afterwards: this process's chaos game is not changed).
-    plain_choose = chaos._choose
+    plain_choose, plain_reflected = chaos._choose, slab._reflected
     chaos._choose = numba.njit(chaos._SIGNATURES["_choose"], inline="always")(plain_choose)
+    slab._reflected = numba.njit(inline="always")(plain_reflected)
     try:
         cc = CC(name, source_module=chaos)
         cc.output_dir = str(scratch)
         for module, function, exported in EXPORTS:
-            signature = (chaos._SIGNATURES[function] if module == "chaos"
-                         else splat._SIGNATURE)
-            cc.export(exported, signature)(getattr(modules[module], function))
+            cc.export(exported, signatures[module][function])(getattr(modules[module], function))
         cc.compile()
         os.replace(scratch / target.name, target)
     finally:
-        chaos._choose = plain_choose
+        chaos._choose, slab._reflected = plain_choose, plain_reflected
         for leftover in scratch.iterdir():
             leftover.unlink()
         scratch.rmdir()

@@ -14,7 +14,7 @@ from ..formats.bounds_npz import read_bounds
 from ..formats.files import write_if_changed
 from ..formats.ply import read_ply
 from ..maths.parallel import interleaved_map
-from ..scene.density import cloud_density, density_shape, df3_bytes
+from ..scene.density import cloud_df3, density_shape
 from ..scene.framing import scene_bounds
 from ..scene.pov import frame_pov
 from ..scene.spheres import spheres_inc
@@ -33,9 +33,8 @@ def _write_scene(run: "Pipeline", frame: dict, k: int) -> None:
     data = ws.frame_data(k, config.style)
     records = read_ply(ws.frame_ply(k))
     if config.style == "cloud":
-        density = cloud_density(records, frame["density_box"], dimension,
-                                shape=frame["shape"])
-        write_if_changed(data, df3_bytes(density))
+        write_if_changed(data, cloud_df3(records, frame["density_box"], dimension,
+                                         shape=frame["shape"]))
     else:
         write_if_changed(data, spheres_inc(records, run.sequence.n_maps, dimension))
     pov = frame_pov(frame=k, frames=config.frames, style=config.style, dimension=dimension,

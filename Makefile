@@ -29,7 +29,8 @@ endif
 SETUP := $(VENV)/.installed
 # The chaos game's, the density renderer's and the cloud's loops compiled ahead of time
 # (pipeline/maths/native.py): a process loads them in a millisecond instead of numba in 0.5 s.
-KERNEL_SOURCES := $(addprefix pipeline/maths/,chaos.py splat.py slab.py native.py native_build.py)
+KERNEL_SOURCES := $(addprefix pipeline/maths/,chaos.py splat.py slab.py numerals.py native.py \
+                    native_build.py)
 KERNELS := pipeline/maths/__pycache__/kernels.stamp
 # Every film starts two or more Python processes, each importing most of the package: where the
 # environment says not to write bytecode (PYTHONDONTWRITEBYTECODE, common in containers), each

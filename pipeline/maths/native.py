@@ -2,7 +2,8 @@
 
 numba compiles the chaos game's kernels (``chaos``) and the density renderer's splat
 (``splat``) at their first use and caches the machine code next to their files; the cloud
-style's slab (``slab``) has no other compiled form (numpy writes the same bytes without it).  Loading that
+style's slab (``slab``) and the scenes' numbers (``numerals``) have no other compiled form
+(numpy and Python write the same bytes without them).  Loading that
 cache still costs a fresh process about 0.5 s of a core and 100 MB: numba's import, then its
 compiler's registries, which it loads before it looks in the cache.  Every film pays it before
 its first frame, and every preview before its first picture.  So ``make setup`` also builds
@@ -44,8 +45,9 @@ EXPORTS = (("chaos", "_choose", "chaos_choose"),
            ("chaos", "_block_3d", "chaos_block_3d"),
            ("chaos", "_block_nd", "chaos_block_nd"),
            ("splat", "_splat_python", "splat_loop"),
-           ("slab", "_slab_loop", "slab_volume"))
-_SOURCES = ("chaos.py", "splat.py", "slab.py", "native.py", "native_build.py")
+           ("slab", "_slab_loop", "slab_volume"),
+           ("numerals", "_rows_loop", "numerals_rows"))
+_SOURCES = ("chaos.py", "splat.py", "slab.py", "numerals.py", "native.py", "native_build.py")
 # Set to "jit" to compile with numba's JIT even where the module is built.
 ENVIRONMENT = "PIPELINE_KERNELS"
 

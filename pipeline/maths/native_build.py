@@ -10,7 +10,7 @@ import sys
 import time
 from pathlib import Path
 
-from . import chaos, slab, splat
+from . import chaos, numerals, slab, splat
 from .native import EXPORTS, FOLDER, load, module_path
 
 __all__ = ["build", "main"]
@@ -29,19 +29,23 @@ def build(folder: Path = FOLDER) -> Path:
         from numba.pycc import CC
     if chaos._loaded or splat._loaded:
         raise RuntimeError("build the loops in a process that has not loaded them")
-    modules = {"chaos": chaos, "splat": splat, "slab": slab}
+    modules = {"chaos": chaos, "splat": splat, "slab": slab, "numerals": numerals}
     signatures = {"chaos": chaos._SIGNATURES, "splat": {"_splat_python": splat._SIGNATURE},
-                  "slab": {"_slab_loop": slab.SIGNATURE}}
+                  "slab": {"_slab_loop": slab.SIGNATURE},
+                  "numerals": {"_rows_loop": numerals.SIGNATURE}}
     target = module_path(folder)
     name = target.name.split(".", 1)[0]
     folder.mkdir(parents=True, exist_ok=True)
     scratch = folder / f".building-{os.getpid()}"
     scratch.mkdir(exist_ok=True)
-    # The kernels call _choose by its global name: there it must be numba's function, inlined
-    # as the JIT inlines it (put back afterwards: this process's chaos game is not changed).
-    plain_choose, plain_reflected = chaos._choose, slab._reflected
-    chaos._choose = numba.njit(chaos._SIGNATURES["_choose"], inline="always")(plain_choose)
-    slab._reflected = numba.njit(inline="always")(plain_reflected)
+    # The loops call their helpers by their global names: there they must be numba's
+    # functions, inlined (as the JIT inlines _choose), and put back afterwards.
+    helpers = [(chaos, "_choose"), (slab, "_reflected"), (numerals, "_put_g6"),
+               (numerals, "_put_digits")]
+    plain = [getattr(owner, helper) for owner, helper in helpers]
+    for owner, helper in helpers:
+        typed = (chaos._SIGNATURES["_choose"],) if helper == "_choose" else ()   # as the JIT's
+        setattr(owner, helper, numba.njit(*typed, inline="always")(getattr(owner, helper)))
     try:
         cc = CC(name, source_module=chaos)
         cc.output_dir = str(scratch)
@@ -50,7 +54,8 @@ def build(folder: Path = FOLDER) -> Path:
         cc.compile()
         os.replace(scratch / target.name, target)
     finally:
-        chaos._choose, slab._reflected = plain_choose, plain_reflected
+        for (owner, helper), function in zip(helpers, plain):
+            setattr(owner, helper, function)
         for leftover in scratch.iterdir():
             leftover.unlink()
         scratch.rmdir()

@@ -4,7 +4,30 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..maths import native
+from ..maths.numerals import NUMBER_BYTES, POWERS
+
 __all__ = ["spheres_inc"]
+
+_PREFIX = np.frombuffer(b"sphere{<", dtype=np.uint8)
+_SUFFIX = {2: np.frombuffer(b",0>,PointRadius}\n", dtype=np.uint8),
+           3: np.frombuffer(b">,PointRadius}\n", dtype=np.uint8)}
+
+
+def _compiled_body(coords: np.ndarray) -> str | None:
+    """The piece's sphere lines by the compiled loop (``pipeline.maths.numerals``): the text of
+    the template below to the byte; None without the built loops or where it is not sure of a
+    number."""
+    built = native.load()
+    if built is None:
+        return None
+    width = coords.shape[1]
+    suffix = _SUFFIX[width]
+    out = np.empty(len(coords) * (len(_PREFIX) + len(suffix) + width * (NUMBER_BYTES + 1)),
+                   dtype=np.uint8)
+    written = built.numerals_rows(np.ascontiguousarray(coords), _PREFIX, ord(","), suffix,
+                                  POWERS, out)
+    return None if written < 0 else out[:written].tobytes().decode("ascii")
 
 
 def spheres_inc(records: np.ndarray, n_maps: int, dimension: int = 2) -> str:
@@ -22,7 +45,9 @@ def spheres_inc(records: np.ndarray, n_maps: int, dimension: int = 2) -> str:
             continue
         mine = records[records["map"] == k]
         coords = np.stack([mine[a] for a in axes], axis=1).astype(np.float64)
-        body = (template * len(coords)) % tuple(coords.ravel().tolist())
+        body = _compiled_body(coords)
+        if body is None:
+            body = (template * len(coords)) % tuple(coords.ravel().tolist())
         # A style may give each piece its own radius (tree.inc: thicker trunks), read here
         # rather than by parsing the whole file once per radius.
         parts.append(f"#ifdef (PieceRadius) #if ({k} < dimension_size(PieceRadius, 1)) "

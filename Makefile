@@ -27,8 +27,9 @@ ifeq ($(origin JOBS),undefined)
 JOBS := $(shell nproc 2>/dev/null || echo 2)
 endif
 SETUP := $(VENV)/.installed
-# The chaos game's, the density renderer's and the cloud's loops compiled ahead of time
-# (pipeline/maths/native.py): a process loads them in a millisecond instead of numba in 0.5 s.
+# The chaos game's, the density renderer's, the cloud's and the sphere files' loops compiled
+# ahead of time (pipeline/maths/native.py, whose _SOURCES these are): a process loads them in a
+# millisecond instead of numba in 0.5 s.
 KERNEL_SOURCES := $(addprefix pipeline/maths/,chaos.py splat.py slab.py numerals.py native.py \
                     native_build.py)
 KERNELS := pipeline/maths/__pycache__/kernels.stamp

@@ -8,6 +8,7 @@ ways: tests/test_chaos.py (every chaos-game case) and tests/test_flame.py (the s
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -91,3 +92,13 @@ def test_without_a_c_compiler_it_says_so_in_one_line_and_the_jit_serves(tmp_path
         result.stderr
     assert "numba's JIT compiles them instead" in lines[0]
     assert not list(folder.glob("_kernels_*")) and not list(folder.glob(".building-*"))
+
+
+def test_make_rebuilds_the_module_when_any_source_of_its_name_changes():
+    # Make's rule and the module's name follow the same files: a source that only one of them
+    # knew would leave the other stale (or, the other way, rebuild for nothing).
+    makefile = (REPO / "Makefile").read_text().replace("\\\n", " ")
+    listed = re.search(r"^KERNEL_SOURCES := \$\(addprefix pipeline/maths/,(.*?)\)$", makefile,
+                       re.MULTILINE)
+    assert listed is not None
+    assert sorted(listed.group(1).split()) == sorted(native._SOURCES)

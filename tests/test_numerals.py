@@ -107,8 +107,8 @@ def test_a_sphere_file_is_the_same_text_with_the_compiled_loop_and_without(
     records["map"] = maps
     records["x"][:3] = [0.0, -0.0, 0.001953125]     # a tie, and both zeros
     compiled = spheres.spheres_inc(records, ifs.n_maps, dimension)
-    assert spheres._compiled_body(np.array([[0.25, 0.5]])) is not None
+    assert spheres._compiled_body(np.array([[0.25, 0.5]]), spheres._SUFFIX[2]) is not None
     monkeypatch.setattr(native, "load", lambda: None)
-    assert spheres._compiled_body(np.array([[0.25, 0.5]])) is None
+    assert spheres._compiled_body(np.array([[0.25, 0.5]]), spheres._SUFFIX[2]) is None
     assert compiled == spheres.spheres_inc(records, ifs.n_maps, dimension)
     assert compiled.count("sphere{<") == len(records)

@@ -47,6 +47,7 @@ EXPORTS = (("chaos", "_choose", "chaos_choose"),
            ("splat", "_splat_python", "splat_loop"),
            ("slab", "_slab_loop", "slab_volume"),
            ("numerals", "_rows_loop", "numerals_rows"))
+# The files the module is built from, which name it (Make's KERNEL_SOURCES: a test checks).
 _SOURCES = ("chaos.py", "splat.py", "slab.py", "numerals.py", "native.py", "native_build.py")
 # Set to "jit" to compile with numba's JIT even where the module is built.
 ENVIRONMENT = "PIPELINE_KERNELS"

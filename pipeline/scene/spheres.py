@@ -9,24 +9,33 @@ from ..maths.numerals import NUMBER_BYTES, POWERS
 
 __all__ = ["spheres_inc"]
 
-_PREFIX = np.frombuffer(b"sphere{<", dtype=np.uint8)
-_SUFFIX = {2: np.frombuffer(b",0>,PointRadius}\n", dtype=np.uint8),
-           3: np.frombuffer(b">,PointRadius}\n", dtype=np.uint8)}
+# A point's line, around its numbers (x, y, and z for a 3-D IFS; a 2-D one's z is 0).
+_PREFIX = "sphere{<"
+_SUFFIX = {2: ",0>,PointRadius}\n", 3: ">,PointRadius}\n"}
+_BYTES = {text: np.frombuffer(text.encode(), dtype=np.uint8)
+          for text in (_PREFIX, *_SUFFIX.values())}
 
 
-def _compiled_body(coords: np.ndarray) -> str | None:
-    """The piece's sphere lines by the compiled loop (``pipeline.maths.numerals``): the text of
-    the template below to the byte; None without the built loops or where it is not sure of a
-    number."""
+def _body(coords: np.ndarray) -> str:
+    """The piece's sphere lines, each number as ``%.6g`` writes it: by the compiled loop
+    (``pipeline.maths.numerals``) where it is built and sure of every number, else by
+    Python's formatting (one operation for the whole piece: ten times faster than a loop)."""
+    width = coords.shape[1]
+    body = _compiled_body(coords, _SUFFIX[width])
+    if body is None:
+        line = _PREFIX + ",".join(["%.6g"] * width) + _SUFFIX[width]
+        body = (line * len(coords)) % tuple(coords.ravel().tolist())
+    return body
+
+
+def _compiled_body(coords: np.ndarray, suffix: str) -> str | None:
     built = native.load()
     if built is None:
         return None
-    width = coords.shape[1]
-    suffix = _SUFFIX[width]
-    out = np.empty(len(coords) * (len(_PREFIX) + len(suffix) + width * (NUMBER_BYTES + 1)),
-                   dtype=np.uint8)
-    written = built.numerals_rows(np.ascontiguousarray(coords), _PREFIX, ord(","), suffix,
-                                  POWERS, out)
+    out = np.empty(len(coords) * (len(_PREFIX) + len(suffix)
+                                  + coords.shape[1] * (NUMBER_BYTES + 1)), dtype=np.uint8)
+    written = built.numerals_rows(np.ascontiguousarray(coords), _BYTES[_PREFIX], ord(","),
+                                  _BYTES[suffix], POWERS, out)
     return None if written < 0 else out[:written].tobytes().decode("ascii")
 
 
@@ -37,17 +46,12 @@ def spheres_inc(records: np.ndarray, n_maps: int, dimension: int = 2) -> str:
     parts = [f"#declare PieceSize = array[{n_maps}] {{" + ", ".join(map(str, sizes)) + "};",
              f"#declare Piece = array[{n_maps}];"]
     axes = ("x", "y", "z") if dimension >= 3 else ("x", "y")
-    # One formatting operation for the whole piece: some ten times faster than a loop.
-    template = "sphere{<%.6g,%.6g,%.6g>,PointRadius}\n" if dimension >= 3 \
-        else "sphere{<%.6g,%.6g,0>,PointRadius}\n"
     for k in range(n_maps):
         if sizes[k] == 0:
             continue
         mine = records[records["map"] == k]
         coords = np.stack([mine[a] for a in axes], axis=1).astype(np.float64)
-        body = _compiled_body(coords)
-        if body is None:
-            body = (template * len(coords)) % tuple(coords.ravel().tolist())
+        body = _body(coords)
         # A style may give each piece its own radius (tree.inc: thicker trunks), read here
         # rather than by parsing the whole file once per radius.
         parts.append(f"#ifdef (PieceRadius) #if ({k} < dimension_size(PieceRadius, 1)) "

@@ -66,9 +66,9 @@ def test_the_maths_imports_no_io(module):
     # native finds its built module by a digest of the loops' sources (hashlib, pathlib) and
     # native_build compiles it (numba.pycc, timed and reported in one line).
     assert third_party_imports(module) <= {"numpy", "scipy", "numba", "dataclasses", "typing",
-                                           "itertools", "math", "multiprocessing", "os",
-                                           "concurrent", "importlib", "hashlib", "pathlib",
-                                           "types", "sys", "time", "warnings"}
+                                           "itertools", "math", "os", "importlib",
+                                           "hashlib", "pathlib", "types", "sys", "time",
+                                           "warnings", "contextlib", "pickle", "signal"}
 
 
 def test_fast_paths_load_no_third_party_library():

@@ -30,6 +30,9 @@ class Interrupted(KeyboardInterrupt):
         self.signum = signum
         super().__init__(signal.Signals(signum).name)
 
+    def __reduce__(self):       # from a forked worker to its parent (pipeline.maths.parallel)
+        return Interrupted, (self.signum,)
+
 
 _children: set[subprocess.Popen] = set()
 # Re-entrant: the signal handler runs in the main thread, which may hold it already.

@@ -311,3 +311,15 @@ def test_the_compiled_pacing_game_is_numpys_to_the_bit(n, monkeypatch):
     for g, want in zip(got, expected):
         assert g.shape == want.shape
         assert np.array_equal(g.view(np.int64), want.view(np.int64))
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4])
+def test_the_shape_change_is_norms_mean_to_the_bit(n):
+    # mean_displacement spells out numpy.linalg.norm's sums (pipeline/maths/pacing.py): a
+    # different order of the squares' sums would move frames by a rounding.
+    from pipeline.maths.pacing import mean_displacement
+    rng = np.random.default_rng(n)
+    for scale in (1e-9, 1.0, 3e7):
+        points = rng.standard_normal((17, 2048, n)) * scale
+        expected = np.linalg.norm(np.diff(points, axis=0), axis=-1).mean(axis=1)
+        assert mean_displacement(points).tobytes() == expected.tobytes()

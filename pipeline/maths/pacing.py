@@ -108,8 +108,20 @@ def corresponding_points(linear: np.ndarray, translation: np.ndarray, cumulative
 
 
 def mean_displacement(points: np.ndarray) -> np.ndarray:
-    """d between consecutive IFS of ``points`` (M, P, n): (M - 1,)."""
-    return np.linalg.norm(np.diff(points, axis=0), axis=-1).mean(axis=1)
+    """d between consecutive IFS of ``points`` (M, P, n): (M - 1,).
+
+    The lengths are ``numpy.linalg.norm``'s, to the bit: the squares summed coordinate by
+    coordinate in order, then the root.  Spelled out, because norm's reduction down an axis of
+    two or three is six times slower than the sums themselves.
+    """
+    if points.shape[-1] > 3:    # norm's sums may go pairwise there
+        return np.linalg.norm(np.diff(points, axis=0), axis=-1).mean(axis=1)
+    step = points[1:] - points[:-1]
+    square = step * step
+    total = square[..., 0]
+    for axis in range(1, points.shape[-1]):
+        total = total + square[..., axis]
+    return np.sqrt(total).mean(axis=1)
 
 
 def ramp_steps(moving: int) -> int:

@@ -30,22 +30,44 @@ def _reflected(i, n):
 
 def _slab_loop(column, z, weights, values, volume):
     """Fill ``values`` (nz, ny, nx) from ``column`` (ny, nx); ``weights`` the blur's kernel
-    (2 r + 1, reversed as scipy applies it); ``volume`` scratch of nz numbers."""
+    (2 r + 1, reversed as scipy applies it); ``volume`` scratch of nz numbers.
+
+    Two shortcuts give the bytes the arithmetic would: a column of no density is 0 all
+    through (its profile times a height of 0), and so is a depth whose taps all lie outside
+    the column's non-zero stretch (reflected taps stay within r of the depth, too).  About
+    half of a cloud's columns are empty.
+    """
     nz = z.shape[0]
     ny, nx = column.shape
     radius = (weights.shape[0] - 1) // 2
+    centre = weights[radius]
     for y in range(ny):
         for x in range(nx):
+            if column[y, x] == 0.0:
+                for k in range(nz):
+                    values[k, y, x] = 0
+                continue
             height = np.sqrt(column[y, x])
             reach = max(height, 1e-6)
+            low, high = nz, -1                  # the non-zero stretch of the profile
             for k in range(nz):
                 t = z[k] / reach
                 profile = min(max(1.0 - t * t, 0.0), 1.0)
                 volume[k] = profile * height
+                if volume[k] != 0.0:
+                    low = min(low, k)
+                    high = k
             for k in range(nz):
-                blurred = volume[k] * weights[radius]
-                for j in range(radius, 0, -1):
-                    blurred += ((volume[_reflected(k - j, nz)] + volume[_reflected(k + j, nz)])
-                                * weights[radius - j])
+                if k + radius < low or k - radius > high:
+                    values[k, y, x] = 0
+                    continue
+                blurred = volume[k] * centre
+                if k >= radius and k + radius < nz:         # no tap beyond an edge
+                    for j in range(radius, 0, -1):
+                        blurred += (volume[k - j] + volume[k + j]) * weights[radius - j]
+                else:
+                    for j in range(radius, 0, -1):
+                        blurred += ((volume[_reflected(k - j, nz)]
+                                     + volume[_reflected(k + j, nz)]) * weights[radius - j])
                 level = np.rint(min(max(blurred, 0.0), 1.0) * 255.0)
                 values[k, y, x] = min(max(level, 0.0), 255.0)

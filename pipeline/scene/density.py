@@ -73,7 +73,8 @@ def cloud_df3(records: np.ndarray, box: np.ndarray, dimension: int,
 
     A 2-D cloud's slab (its depth profile, blur and bytes: 12 ms of numpy a frame, written
     while POV-Ray renders the frames before it) runs in one compiled loop where it is built
-    (``pipeline.maths.slab``, ``pipeline.maths.native``): 2.4 ms.
+    (``pipeline.maths.slab``, ``pipeline.maths.native``): 1.7 ms on the default film's
+    32 x 95 x 128 grid, which skips its empty columns.
     """
     built = native.load() if dimension < 3 else None
     if built is None:

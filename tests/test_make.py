@@ -3,6 +3,7 @@
 import os
 import signal
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -77,6 +78,31 @@ def test_second_make_does_nothing_and_render_change_skips_upstream(tmp_path, con
                                            "[0.45, 0.0, 0.0, 0.5, 0.0, 0.0]"))
     fifth = make("movie", output=out, config=config)
     assert f"{CASE}: locus" in fifth.stderr and (root / f"{CASE}.mp4").is_file()
+
+
+def test_a_stage_goal_from_nothing_is_one_process_and_then_up_to_date(tmp_path, config):
+    # The path's pictures are written beside the points, here made to end after them, and
+    # the path is stamped then: the points must be touched, or Make would run a second process
+    # to find them fresh.
+    slow, started = tmp_path / "slow_pictures.py", tmp_path / "started"
+    slow.write_text("import sys, time\n"
+                    f"open({str(started)!r}, 'a').write(' '.join(sys.argv[1:2]) + '\\n')\n"
+                    "import pipeline.cli, pipeline.stages.path as path\n"
+                    "write = path._write_for_people\n"
+                    "path._write_for_people = lambda *a: (time.sleep(1.0), write(*a))\n"
+                    "sys.argv = ['pipeline'] + sys.argv[1:]\n"
+                    "sys.exit(pipeline.cli.main())\n")
+    out = tmp_path / "out"
+    command = ["make", "points", f"CONFIG={config}", f"OUTPUT={out}",
+               f"PIPE={sys.executable} {slow}"]
+    first = subprocess.run(command, cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert first.returncode == 0, first.stdout + first.stderr
+    assert started.read_text().split() == ["plan"] and " --then points" in first.stdout
+    root = out / CASE
+    assert (root / "locus.png").stat().st_mtime > (root / "points/frame_0000.ply").stat().st_mtime
+    question = subprocess.run(["make", "-q", "points", f"CONFIG={config}", f"OUTPUT={out}"],
+                              cwd=REPO, capture_output=True, text=True, timeout=60)
+    assert question.returncode == 0, question.stdout + question.stderr
 
 
 def test_a_dry_run_from_nothing_makes_the_plan_and_runs_nothing(tmp_path, config):

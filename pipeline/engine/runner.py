@@ -30,7 +30,7 @@ from ..formats.workspace import Workspace
 from ..formats.correspondence_json import read_pairings
 from ..maths.sequence import Sequence, build_sequence
 from ..maths.parallel import usable_cores
-from ..stages.graph import FRAME_STAGE, Stage, downstream, stage, upstream
+from ..stages.graph import FRAME_STAGE, STAGES, Stage, downstream, stage, upstream
 from ..tools.children import stop_requested
 from ..tools.povray import FrameJob, frame_job
 from .frames import default_workers, render_local
@@ -172,7 +172,7 @@ class Pipeline:
         a failure here must not hide).  On a stop the work is ended at once, unstamped."""
         pending, self._pending = self._pending, {}
         stopping = stop_requested() is not None
-        failures = []
+        failures, stamped = [], []
         for name, (children, want) in pending.items():
             whole = True
             for child, receive in children:
@@ -186,8 +186,21 @@ class Pipeline:
                 receive.close()
             if whole and not stopping:
                 write_atomic(self.ws.stamp(name), want)
+                stamped.append(name)
         if failures and not (unwinding or stopping):
             raise StageFailed(failures[0])
+        if stamped and not (unwinding or stopping):
+            self._touch_what_followed(stamped)
+
+    def _touch_what_followed(self, names: list[str]) -> None:
+        """The stages this pass brought up to date after ``names`` are now older than those
+        stages' late outputs and stamps, which Make compares them with: it would run each of
+        them again, to find it fresh (0.2 s a goal).  Their freshness is checked here instead,
+        which touches them as it does for any fresh stage older than its prerequisites."""
+        after = {s.name for name in names for s in downstream(name)}
+        for s in STAGES:
+            if s.name in after and not s.per_frame and self.goes_on_to(s.name):
+                self.is_fresh(s.name)
 
     def goes_on_to(self, name: str) -> bool:
         """Whether this process's update will bring stage ``name`` up to date: it is what

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..maths.ifs import IFS, chaos_game
+from ..maths.ifs import IFS, bounding_box, chaos_game
 from .images import write_image
 
 __all__ = ["attractor_image", "write_preview"]
@@ -20,7 +20,7 @@ def attractor_image(ifs: IFS, *, size: int = 512, n_points: int = 400_000,
     """
     points, produced = chaos_game(ifs, n_points, rng=np.random.default_rng(seed))
     xy = points[:, :2]
-    low, high = xy.min(axis=0), xy.max(axis=0)
+    low, high = bounding_box(xy)
     span = max(float((high - low).max()), 1e-12)
     margin = 0.05 * span
     scale = (size - 1) / (span + 2 * margin)

@@ -22,6 +22,7 @@ __all__ = [
     "compiled_chaos_game_loaded",
     "compiled_choice_applies",
     "attractor_bbox",
+    "bounding_box",
 ]
 
 # Loading the compiled loop with numba's JIT costs a process about 0.5 s and 130 MB (built ahead
@@ -200,4 +201,19 @@ def _chaos_game_numpy(ifs: IFS, n_points: int, *, rng: np.random.Generator,
 def attractor_bbox(ifs: IFS, *, n_points: int = 20000, seed: int = 0) -> np.ndarray:
     """Axis-aligned bounding box of the attractor, (2, n): [min, max] (seeded chaos game)."""
     points, _ = chaos_game(ifs, n_points, rng=np.random.default_rng(seed))
-    return np.stack([points.min(axis=0), points.max(axis=0)])
+    return bounding_box(points)
+
+
+def bounding_box(points: np.ndarray) -> np.ndarray:
+    """[min, max] of each coordinate of ``points`` (P, n): (2, n), the values
+    ``points.min(axis=0)`` and ``points.max(axis=0)`` give.
+
+    Column by column: numpy reduces down the first axis of a (P, 2) array about 25 times
+    slower (10 ms for 150,000 points here, against 0.4 ms).
+
+    >>> bounding_box(np.array([[1.0, -2.0], [3.0, 5.0], [-1.0, 0.0]])).tolist()
+    [[-1.0, -2.0], [3.0, 5.0]]
+    """
+    columns = range(points.shape[1])
+    return np.array([[points[:, c].min() for c in columns],
+                     [points[:, c].max() for c in columns]], dtype=points.dtype)

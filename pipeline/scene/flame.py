@@ -77,7 +77,8 @@ import math
 import numpy as np
 
 from ..maths import splat
-from ..maths.ifs import COMPILED_MIN_POINTS, IFS, chaos_game, load_compiled_chaos_game
+from ..maths.ifs import (COMPILED_MIN_POINTS, IFS, bounding_box, chaos_game,
+                         load_compiled_chaos_game)
 
 __all__ = [
     "render_density",
@@ -186,7 +187,7 @@ def picture_box(ifs: IFS, *, view: np.ndarray | None = None, n_points: int = 200
     ``n_points`` points, projected by ``view``)."""
     points, _ = chaos_game(ifs, n_points, rng=np.random.default_rng(seed))
     picture = points @ projection(view, ifs.dimension).T
-    return np.concatenate([picture.min(axis=0), picture.max(axis=0)])
+    return bounding_box(picture).reshape(-1)
 
 
 def film_bounds(boxes: np.ndarray, *, width: int, height: int,

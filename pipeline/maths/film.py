@@ -20,6 +20,7 @@ import numpy as np
 from .connectivity import connected_batch
 from .locus import Locus
 from .pacing import corresponding_points, mean_displacement, place_frames
+from .parallel import interleaved_map
 from .path import (PlannedPath, Route, along_polyline, near_ends, plan_path, plan_route,
                    point_clearance, polyline_length)
 from .sequence import Sequence
@@ -138,54 +139,34 @@ def plan_film(sequence: Sequence, loci: list[Locus], *, frames: int, holds: list
         keyframe_frames = np.array([0, frames - 1])
     else:
         per_segment = max(4, frames // segments)
-        routes = [plan_route(locus, route=route, mode=mode, test=test, frames=per_segment)
-                  for locus, test in zip(loci, tests)]
         samples = int(np.clip(_SAMPLES_PER_FRAME * per_segment, *_SAMPLES))
-        profiles = []
-        for k, r in enumerate(routes):
-            if pacing == "shape":
-                profiles.append(shape_profile(sequence, k, r.polyline, samples))
-            else:
-                arc = np.linspace(0.0, polyline_length(r.polyline), samples)
-                profiles.append((arc, arc))
+        # Each step below is independent from segment to segment: the segments are shared
+        # among the cores (a film of one segment stays in this process).
+        planned_routes = _by_segment(_routes_and_profiles, segments, sequence, loci, route,
+                                     mode, tolerance, per_segment, samples, pacing)
+        routes = [r for r, _ in planned_routes]
+        profiles = [profile for _, profile in planned_routes]
         lengths = [shape[-1] for _, shape in profiles]
         # Twice for shape pacing: the second time with each segment's length as its frames'
         # changes add up (see _even_out), so that steps match across segments too.
-        for attempt in range(2 if pacing == "shape" else 1):
+        attempts = 2 if pacing == "shape" else 1
+        for attempt in range(attempts):
             placement = place_frames(lengths, frames, loop=loop, ease=ease and not loop,
                                      holds=holds)
             placed_segment = placement.segment
             keyframe_frames = placement.keyframe_frames
-            u, v = np.empty(frames), np.empty(frames)
-            measured = []
-            for k, ((arc, shape), r) in enumerate(zip(profiles, routes)):
-                mine = placed_segment == k
-                # From the placement's length units to the segment's shape length.
-                position = placement.position[mine] * (shape[-1] / lengths[k])
-                if pacing == "shape":
-                    position, changes = _even_out(sequence, k, r.polyline, arc, shape,
-                                                  position)
-                    measured.append(changes)
-                # Shape length to (u, v) length; a stretch where nothing moves is crossed at
-                # once.
-                uv = along_polyline(r.polyline, np.interp(position, shape, arc))
-                # The ends exactly: a keyframe is its segment's (0, 0) or (1, 1), not a
-                # rounding away from it.
-                uv[position <= 0.0] = 0.0
-                uv[position >= shape[-1]] = 1.0
-                u[mine], v[mine] = uv[:, 0], uv[:, 1]
-            lengths = measured or lengths
+            # From the placement's length units to each segment's shape length.
+            positions = [placement.position[placed_segment == k] * (shape[-1] / lengths[k])
+                         for k, (_, shape) in enumerate(profiles)]
+            placed = _by_segment(_frames_of_segments, segments, sequence, routes, profiles,
+                                 positions, pacing, tolerance if attempt == attempts - 1
+                                 else None)
+            lengths = [changes for _, changes, _ in placed] if pacing == "shape" else lengths
+        u, v = np.empty(frames), np.empty(frames)
         ok = np.zeros(frames, dtype=bool)
-        for k, r in enumerate(routes):
-            mine = np.flatnonzero(placed_segment == k)
-            result = np.asarray(tests[k](u[mine], v[mine]), dtype=bool)
-            if r.route_connected and r.ends_connected and not result.all():
-                # Where the region is thinner than the grid shows: the nearest route node.
-                for i in mine[~result]:
-                    node = r.nodes[np.argmin(np.hypot(*(r.nodes - [u[i], v[i]]).T))]
-                    u[i], v[i] = node
-                result = np.asarray(tests[k](u[mine], v[mine]), dtype=bool)
-            ok[mine] = result
+        for k, ((uv, _, result), r) in enumerate(zip(placed, routes)):
+            mine = placed_segment == k
+            u[mine], v[mine], ok[mine] = uv[:, 0], uv[:, 1], result
             names = [sequence.keyframes[e] for e in sequence.segments[k]]
             bad_ends = [f"keyframe {e} ({ifs.name})" for e, ifs, good in zip(
                 sequence.segments[k], names, (loci[k].connected[0, 0], loci[k].connected[-1, -1]))
@@ -208,6 +189,69 @@ def plan_film(sequence: Sequence, loci: list[Locus], *, frames: int, holds: list
                           clearance=clearance)
     return FilmPath(planned=planned, routes=routes, reports=reports, messages=messages,
                     keyframe_frames=keyframe_frames)
+
+
+def _by_segment(work: Callable, segments: int, *args) -> list:
+    """``work(share, *args)``'s results for each segment, in segment order, the segments shared
+    among the usable cores (`interleaved_map`)."""
+    out: list = [None] * segments
+    for share, results in interleaved_map(work, segments, *args):
+        for k, result in zip(share, results):
+            out[k] = result
+    return out
+
+
+def _routes_and_profiles(share: np.ndarray, sequence: Sequence, loci: list[Locus], route: str,
+                         mode: str, tolerance: float, per_segment: int, samples: int,
+                         pacing: str) -> list:
+    """(route, (arc, shape)) of each segment of ``share``: its way through its locus and its
+    shape length along it."""
+    out = []
+    for k in share:
+        r = plan_route(loci[k], route=route, mode=mode, test=_exact_test(sequence, k, tolerance),
+                       frames=per_segment)
+        if pacing == "shape":
+            profile = shape_profile(sequence, k, r.polyline, samples)
+        else:
+            arc = np.linspace(0.0, polyline_length(r.polyline), samples)
+            profile = (arc, arc)
+        out.append((r, profile))
+    return out
+
+
+def _frames_of_segments(share: np.ndarray, sequence: Sequence, routes: list[Route],
+                        profiles: list, positions: list[np.ndarray], pacing: str,
+                        tolerance: float | None) -> list:
+    """(uv, changes, connected) of each segment of ``share``: its frames' (u, v) from their
+    planned ``positions``, evened out for shape pacing (``changes``: the segment's length as
+    its frames' changes add up; None for uv pacing), and with ``tolerance`` each frame's exact
+    test (a frame that fails it where the route is connected moved to the route's nearest
+    node; None without a tolerance)."""
+    out = []
+    for k in share:
+        (arc, shape), r, position = profiles[k], routes[k], positions[k]
+        changes = None
+        if pacing == "shape":
+            position, changes = _even_out(sequence, k, r.polyline, arc, shape, position)
+        # Shape length to (u, v) length; a stretch where nothing moves is crossed at once.
+        uv = along_polyline(r.polyline, np.interp(position, shape, arc))
+        # The ends exactly: a keyframe is its segment's (0, 0) or (1, 1), not a rounding away
+        # from it.
+        uv[position <= 0.0] = 0.0
+        uv[position >= shape[-1]] = 1.0
+        result = None
+        if tolerance is not None:
+            test = _exact_test(sequence, k, tolerance)
+            # Contiguous copies: numpy's vector loops for contiguous arrays may round a last
+            # bit differently from its strided ones.
+            result = np.asarray(test(uv[:, 0].copy(), uv[:, 1].copy()), dtype=bool)
+            if r.route_connected and r.ends_connected and not result.all():
+                # Where the region is thinner than the grid shows: the nearest route node.
+                for i in np.flatnonzero(~result):
+                    uv[i] = r.nodes[np.argmin(np.hypot(*(r.nodes - uv[i]).T))]
+                result = np.asarray(test(uv[:, 0].copy(), uv[:, 1].copy()), dtype=bool)
+        out.append((uv, changes, result))
+    return out
 
 
 def _segment_messages(k: int, segments: int, r: Route, ok: np.ndarray, mode: str,

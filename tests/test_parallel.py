@@ -5,6 +5,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import numpy as np
@@ -47,18 +48,19 @@ def test_a_workers_exception_is_raised_here():
 
 
 class _Unpicklable(Exception):
-    def __init__(self, a, b):
-        super().__init__(f"{a} and {b}")
+    def __init__(self, message):
+        super().__init__(message)
+        self.lock = threading.Lock()        # pickle refuses it, whatever else is installed
 
 
 def _fails_oddly(share):
     if share[0] == 1:
-        raise _Unpicklable(1, 2)
+        raise _Unpicklable("held a lock")
     return share
 
 
-def test_an_exception_pickle_cannot_rebuild_comes_back_by_its_name_and_message():
-    with pytest.raises(RuntimeError, match="_Unpicklable: 1 and 2"):
+def test_an_exception_pickle_cannot_take_comes_back_by_its_name_and_message():
+    with pytest.raises(RuntimeError, match="^_Unpicklable: held a lock$"):
         interleaved_map(_fails_oddly, 4, workers=2)
 
 
@@ -90,8 +92,9 @@ def test_a_killed_worker_is_a_one_line_error():
 def _here_fails_while_workers_sleep(share, marker):
     if share[0] == 0:
         raise KeyError("here")
-    with open(f"{marker}.{share[0]}", "w") as out:
-        out.write(str(os.getpid()))
+    with open(f"{marker}.{share[0]}.part", "w") as out:      # renamed whole: a worker
+        out.write(str(os.getpid()))                         # ended between open and write
+    os.replace(f"{marker}.{share[0]}.part", f"{marker}.{share[0]}")     # leaves a .part
     time.sleep(30)
     return share
 
@@ -103,6 +106,8 @@ def test_when_this_share_fails_the_workers_are_ended_at_once(tmp_path):
         interleaved_map(_here_fails_while_workers_sleep, 3, marker, workers=3)
     assert time.monotonic() - started < 10
     for name in os.listdir(tmp_path):      # any worker that got as far as its pid: gone
+        if name.endswith(".part"):
+            continue
         pid = int((tmp_path / name).read_text())
         with pytest.raises(ChildProcessError):
             os.waitpid(pid, os.WNOHANG)     # reaped already, not a zombie of this process

@@ -120,17 +120,17 @@ def test_editing_a_stages_code_makes_it_and_what_follows_stale(tmp_path, module,
 
 def test_a_stage_knows_what_the_update_goes_on_to(tmp_path, monkeypatch):
     # The path stage loads the compiled chaos game only when the points follow in this process.
-    import pipeline.stages.locus as locus_stage
+    import pipeline.stages.path as path_stage
     seen = []
-    original = locus_stage.compute_locus
+    original = path_stage.compute_path
 
     def recording(run):
-        seen.append((run.goes_on_to("locus"), run.goes_on_to("points"),
+        seen.append((run.goes_on_to("path"), run.goes_on_to("points"),
                      run.goes_on_to("preview")))
         original(run)
-    monkeypatch.setattr(locus_stage, "compute_locus", recording)
+    monkeypatch.setattr(path_stage, "compute_path", recording)
     config = load_config(CONFIG)
-    Pipeline(config, tmp_path / "a", quiet=True).update("locus")
+    Pipeline(config, tmp_path / "a", quiet=True).update("path")
     Pipeline(config, tmp_path / "b", quiet=True).update("points")
     assert seen == [(True, False, False), (True, True, False)]
 

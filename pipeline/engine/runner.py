@@ -297,19 +297,16 @@ class Pipeline:
         forked process brings the correspondence and the loci up to date, rather than after.
 
         The fork comes before any of it is loaded, and only while this process has no other
-        thread, so nothing is forked in the middle of loading.  (Asking the stages what they
-        load imports their modules first, about 0.05 s.)  An error of the input or of a stage
-        in the forked process is raised here, as if this process had met it; what it leaves
-        undone otherwise (a stop, anything unforeseen) this process finds stale and does
-        again."""
+        thread, so nothing is forked in the middle of loading.  It comes before this process
+        asks the later stages what they load, too (that imports their modules, about 0.04 s),
+        so the loci start that much sooner.  An error of the input or of a stage in the forked
+        process is raised here, as if this process had met it; what it leaves undone otherwise
+        (a stop, anything unforeseen) this process finds stale and does again."""
         if (self._loading_ahead or goal == _LOCI or not self.goes_on_to(_LOCI)
                 or threading.active_count() > 1):
             return
         self.write_keys()
-        if self.is_fresh(_LOCI):
-            return
-        loaders = self._loaders_after(_LOCI)
-        if not loaders:
+        if self.is_fresh(_LOCI) or not self._stages_that_load_after(_LOCI):
             return
         _flush_output()
         parent = os.getpid()
@@ -321,7 +318,7 @@ class Pipeline:
         os.close(write_end)
         said, reaped = b"", False
         try:
-            for load in loaders:
+            for load in self._loaders_after(_LOCI):
                 load()
             with open(read_end, "rb", closefd=False) as pipe:
                 said = pipe.read()
@@ -374,10 +371,15 @@ class Pipeline:
         """The ``loads`` of the stale stages after ``name`` that this update goes on to, each
         loader once."""
         loaders: list[Callable[[], None]] = []
-        for s in downstream(name):
-            if s.loads and self.goes_on_to(s.name) and not self.is_fresh(s.name):
-                loaders += [f for f in stage_function(s, "loads")(self) if f not in loaders]
+        for s in self._stages_that_load_after(name):
+            loaders += [f for f in stage_function(s, "loads")(self) if f not in loaders]
         return loaders
+
+    def _stages_that_load_after(self, name: str) -> list[Stage]:
+        """The stale stages after ``name`` that this update goes on to and that name what they
+        load (without importing them to ask what)."""
+        return [s for s in downstream(name)
+                if s.loads and self.goes_on_to(s.name) and not self.is_fresh(s.name)]
 
     def _update(self, name: str, frames: list[int] | None, **options: Any) -> int:
         s = stage(name)

@@ -292,9 +292,10 @@ class Pipeline:
                 self._finish_background(unwinding=not finished)
 
     def _load_while_the_loci_are_computed(self, goal: str) -> None:
-        """Load what the stages after the loci will load anyway (their ``loads``: numba's
-        kernels, scipy.ndimage: 0.5 to 0.8 s, most of it holding the interpreter lock) while a
-        forked process brings the correspondence and the loci up to date, rather than after.
+        """Load what the stages after the loci will load anyway (their ``loads``: the routes'
+        graph search, scipy.sparse.csgraph, 0.3 s, most of it holding the interpreter lock)
+        while a forked process brings the correspondence and the loci up to date, rather than
+        after.
 
         The fork comes before any of it is loaded, and only while this process has no other
         thread, so nothing is forked in the middle of loading.  It comes before this process

@@ -148,7 +148,7 @@ def match_maps(initial: IFS, final: IFS,
                 if j not in used_final:
                     pairs.append((int(np.argmin(cost[:, j])), j))
     else:
-        from .assignment import linear_sum_assignment
+        from .scipy_compiled import linear_sum_assignment
         cost = map_cost(initial, final)
         rows, cols = linear_sum_assignment(cost)
         pairs = list(zip(rows.tolist(), cols.tolist()))

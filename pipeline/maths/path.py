@@ -25,7 +25,10 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
+
+from . import scipy_compiled
 from .locus import Locus
+from .scipy_compiled import distance_transform_edt, label
 
 __all__ = ["PlannedPath", "Route", "plan_path", "plan_route", "ease_in_out", "ROUTES",
            "END_RADIUS", "MAX_DETOUR", "node_clearance", "point_clearance", "near_ends",
@@ -273,7 +276,6 @@ def node_clearance(connected: np.ndarray) -> np.ndarray:
     disconnected nodes, infinite everywhere when every node is connected."""
     if connected.all():
         return np.full(connected.shape, np.inf)
-    from scipy.ndimage import distance_transform_edt  # imported where used: faster commands
     rows, cols = connected.shape
     return distance_transform_edt(connected, sampling=(1.0 / (rows - 1), 1.0 / (cols - 1)))
 
@@ -314,19 +316,19 @@ def load_route_search() -> None:
 
 
 def load_route_tools() -> None:
-    """Import what `route_width` needs on a locus that is not connected everywhere
-    (scipy.ndimage) in this process now.
+    """Load what `route_width` needs on a locus that is not connected everywhere (scipy's
+    feature transform and labelling, `pipeline.maths.scipy_compiled`) in this process now.
 
-    A process about to fork workers that score such routes then imports it once, rather than
-    once in every worker of every pool: 0.3 to 0.4 s of CPU each, which was most of the
-    correspondence search of a five-map film.
+    A process about to fork workers that score such routes then loads it once, rather than
+    once in every worker of every pool.  (It was scipy.ndimage, 0.3 to 0.4 s of CPU each to
+    import, most of the correspondence search of a five-map film; the compiled routines
+    alone take about 15 ms.)
     """
-    import scipy.ndimage  # noqa: F401
+    scipy_compiled.load()
 
 
 def _ends_joined(mask: np.ndarray) -> bool:
-    from scipy.ndimage import label
-    labels, _ = label(mask, structure=np.ones((3, 3), dtype=int))
+    labels = label(mask, structure=np.ones((3, 3), dtype=int))
     return bool(labels[0, 0] and labels[0, 0] == labels[-1, -1])
 
 
@@ -342,7 +344,7 @@ def widest_bottleneck(connected: np.ndarray, clearance: np.ndarray | None = None
     value = _node_values(connected, clearance)
     if np.isposinf(value).all():
         # Every node connected and nowhere near a disconnected one: the one level there is
-        # joins the ends, and scipy.ndimage (0.2 to 0.3 s to import) need not say so.
+        # joins the ends, and no labelling need say so.
         return np.inf
     if not _ends_joined(value >= 0):
         return 0.0

@@ -84,7 +84,7 @@ def geometric_pairing(current: IFS, target: IFS, cost: np.ndarray | None = None)
     min(p, n) distinct pairs, then each position or map left over paired with its cheapest
     partner.  Between two keyframes it is `match_maps`' choice.  ``cost`` is
     ``map_cost(current, target)`` where the caller has it already (seconds at 255 maps)."""
-    from .assignment import linear_sum_assignment
+    from .scipy_compiled import linear_sum_assignment
     if cost is None:
         cost = map_cost(current, target)
     rows, cols = linear_sum_assignment(cost)

@@ -34,7 +34,8 @@ from ..stages.graph import FRAME_STAGE, STAGES, Stage, downstream, stage, upstre
 from ..tools.children import stop_requested
 from ..tools.povray import FrameJob, frame_job
 from .frames import default_workers, render_local
-from .keys import digest, is_fresh, key_documents, locked, write_key_files
+from .keys import (digest, is_fresh, key_documents, locked, make_prerequisites,
+                   stage_outputs, write_key_files)
 
 __all__ = ["Pipeline", "stage_function"]
 
@@ -194,12 +195,14 @@ class Pipeline:
 
     def _touch_what_followed(self, names: list[str]) -> None:
         """The stages this pass brought up to date after ``names`` are now older than those
-        stages' late outputs and stamps, which Make compares them with: it would run each of
-        them again, to find it fresh (0.2 s a goal).  Their freshness is checked here instead,
+        stages' late outputs, which Make compares some of them with: it would run each such
+        stage again, to find it fresh (0.2 s a goal).  Their freshness is checked here instead,
         which touches them as it does for any fresh stage older than its prerequisites."""
+        late = {path for name in names for path in stage_outputs(self.ws, stage(name))}
         after = {s.name for name in names for s in downstream(name)}
         for s in STAGES:
-            if s.name in after and not s.per_frame and self.goes_on_to(s.name):
+            if (s.name in after and not s.per_frame and self.goes_on_to(s.name)
+                    and late.intersection(make_prerequisites(self.ws, s, self.frames))):
                 self.is_fresh(s.name)
 
     def goes_on_to(self, name: str) -> bool:

@@ -6,17 +6,28 @@ import numpy as np
 
 from ..maths.locus import Locus
 
-__all__ = ["locus_figure"]
+__all__ = ["locus_figure", "load_matplotlib"]
 
 CONNECTED_COLOUR = "#3a9a6e"
 DISCONNECTED_COLOUR = "#e3d3c4"
 
 
+def load_matplotlib() -> None:
+    """Import what `locus_figure` draws with (0.4 s), in this process now: before it forks
+    workers that draw, rather than in each of them."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.backends.backend_agg  # noqa: F401
+    import matplotlib.colors  # noqa: F401
+    import matplotlib.figure  # noqa: F401
+    import matplotlib.lines  # noqa: F401
+    import matplotlib.patches  # noqa: F401
+
+
 def locus_figure(locus: Locus, *, title: str, path_u: np.ndarray | None = None,
                  path_v: np.ndarray | None = None, width_px: int = 900) -> np.ndarray:
     """The locus as an RGB image: u across, v up, with the path, start and end drawn over it."""
-    import matplotlib
-    matplotlib.use("Agg")
+    load_matplotlib()
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.colors import ListedColormap
     from matplotlib.figure import Figure

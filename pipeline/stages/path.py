@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..formats.files import write_if_changed
-from ..formats.figures import locus_figure
+from ..formats.figures import load_matplotlib, locus_figure
 from ..formats.ifs_file import ifs_to_yaml
 from ..formats.images import write_image
 from ..formats.locus_npz import read_locus
@@ -19,6 +19,7 @@ from ..formats.path_csv import write_path
 from ..formats.workspace import frame_name
 from ..maths.film import plan_film
 from ..maths.ifs import IFS
+from ..maths.parallel import interleaved_map
 from ..maths.path import PlannedPath, load_route_search
 
 if TYPE_CHECKING:
@@ -67,7 +68,10 @@ def _draw_loci(segments: np.ndarray, run: "Pipeline", loci, planned) -> None:
 def _write_for_people(run: "Pipeline", loci, planned) -> None:
     for k in range(run.config.frames):
         write_if_changed(run.ws.frame_ifs(k), ifs_to_yaml(planned_frame_ifs(run, planned, k)))
-    _draw_loci(np.arange(run.ws.segments), run, loci, planned)
+    # A locus picture is 0.15 s of matplotlib: a film of several segments draws them on every
+    # core, which the pictures often find free only once the frames are rendered.
+    load_matplotlib()
+    interleaved_map(_draw_loci, run.ws.segments, run, loci, planned)
 
 
 def compute_path(run: "Pipeline") -> None:

@@ -11,7 +11,7 @@ import time
 import numpy as np
 import pytest
 
-from pipeline.maths.parallel import interleaved_map
+from pipeline.maths.parallel import interleaved_map, results_in_order
 from pipeline.tools.children import Interrupted
 
 from .conftest import REPO
@@ -27,6 +27,16 @@ def test_shares_interleave_in_order_and_the_first_runs_here():
     assert [r[1].tolist() for _, r in results] == [[0, 30, 60], [10, 40], [20, 50]]
     pids = [r[0] for _, r in results]
     assert pids[0] == os.getpid() and len(set(pids)) == 3
+
+
+def _labelled(share, prefix):
+    return [f"{prefix}{k}:{os.getpid()}" for k in share]
+
+
+def test_results_come_back_item_by_item_in_order():
+    results = results_in_order(_labelled, 5, "item ", workers=2)
+    assert [r.split(":")[0] for r in results] == [f"item {k}" for k in range(5)]
+    assert len({r.split(":")[1] for r in results}) == 2       # both shares did their part
 
 
 def test_one_share_forks_nothing():

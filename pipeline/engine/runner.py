@@ -199,10 +199,9 @@ class Pipeline:
         stage again, to find it fresh (0.2 s a goal).  Their freshness is checked here instead,
         which touches them as it does for any fresh stage older than its prerequisites."""
         late = {path for name in names for path in stage_outputs(self.ws, stage(name))}
-        after = {s.name for name in names for s in downstream(name)}
         for s in STAGES:
-            if (s.name in after and not s.per_frame and self.goes_on_to(s.name)
-                    and late.intersection(make_prerequisites(self.ws, s, self.frames))):
+            if self.goes_on_to(s.name) and late.intersection(
+                    make_prerequisites(self.ws, s, self.frames)):
                 self.is_fresh(s.name)
 
     def goes_on_to(self, name: str) -> bool:

@@ -29,7 +29,7 @@ import numpy as np
 from .connectivity import connected_batch
 from .ifs import IFS
 from .morph import build_morph, map_cost
-from .parallel import interleaved_map, usable_cores
+from .parallel import results_in_order, usable_cores
 from .path import load_route_tools, route_width
 from .sequence import (Pairing, all_pairings, extend_chain, geometric_pairing, padded,
                        pairing_cost)
@@ -212,12 +212,8 @@ def choose_pairing(keyframes: list[IFS], history: np.ndarray, k: int, *, closing
             # not in each of them.  (A first batch connected everywhere needs none of it.)
             load_route_tools()
         batch = candidates[start:start + size]
-        results = interleaved_map(_score, len(batch), keyframes, history, k, batch, closing,
+        widths = results_in_order(_score, len(batch), keyframes, history, k, batch, closing,
                                   tolerance, extra_turns, coarse, workers=workers)
-        widths = [None] * len(batch)
-        for share, values in results:
-            for index, value in zip(share, values):
-                widths[index] = value
         scored += [ScoredPairing(pairing=c, cost=costs[start + i], width=w, connected_share=s)
                    for i, (c, (w, s)) in enumerate(zip(batch, widths))]
         if any(s.width == np.inf for s in scored):

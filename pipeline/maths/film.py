@@ -20,7 +20,7 @@ import numpy as np
 from .connectivity import connected_batch
 from .locus import Locus
 from .pacing import corresponding_points, mean_displacement, place_frames
-from .parallel import interleaved_map
+from .parallel import results_in_order
 from .path import (PlannedPath, Route, along_polyline, near_ends, plan_path, plan_route,
                    point_clearance, polyline_length)
 from .sequence import Sequence
@@ -127,10 +127,10 @@ def plan_film(sequence: Sequence, loci: list[Locus], *, frames: int, holds: list
               pacing: str = "shape", ease: bool = True, tolerance: float) -> FilmPath:
     """Every frame's segment and (u, v); see the module docstring."""
     segments = len(loci)
-    tests = [_exact_test(sequence, k, tolerance) for k in range(segments)]
     messages: list[str] = []
     if segments == 1 and pacing == "uv" and route == "shortest" and set(holds) == {1}:
-        planned = plan_path(loci[0], frames=frames, mode=mode, ease=ease, test=tests[0])
+        planned = plan_path(loci[0], frames=frames, mode=mode, ease=ease,
+                            test=_exact_test(sequence, 0, tolerance))
         routes = [plan_route(loci[0], route="shortest", mode=mode)]
         placed_segment = np.zeros(frames, dtype=int)
         u, v, ok = planned.u, planned.v, planned.connected
@@ -142,7 +142,7 @@ def plan_film(sequence: Sequence, loci: list[Locus], *, frames: int, holds: list
         samples = int(np.clip(_SAMPLES_PER_FRAME * per_segment, *_SAMPLES))
         # Each step below is independent from segment to segment: the segments are shared
         # among the cores (a film of one segment stays in this process).
-        planned_routes = _by_segment(_routes_and_profiles, segments, sequence, loci, route,
+        planned_routes = results_in_order(_routes_and_profiles, segments, sequence, loci, route,
                                      mode, tolerance, per_segment, samples, pacing)
         routes = [r for r, _ in planned_routes]
         profiles = [profile for _, profile in planned_routes]
@@ -158,7 +158,7 @@ def plan_film(sequence: Sequence, loci: list[Locus], *, frames: int, holds: list
             # From the placement's length units to each segment's shape length.
             positions = [placement.position[placed_segment == k] * (shape[-1] / lengths[k])
                          for k, (_, shape) in enumerate(profiles)]
-            placed = _by_segment(_frames_of_segments, segments, sequence, routes, profiles,
+            placed = results_in_order(_frames_of_segments, segments, sequence, routes, profiles,
                                  positions, pacing, tolerance if attempt == attempts - 1
                                  else None)
             lengths = [changes for _, changes, _ in placed] if pacing == "shape" else lengths
@@ -189,16 +189,6 @@ def plan_film(sequence: Sequence, loci: list[Locus], *, frames: int, holds: list
                           clearance=clearance)
     return FilmPath(planned=planned, routes=routes, reports=reports, messages=messages,
                     keyframe_frames=keyframe_frames)
-
-
-def _by_segment(work: Callable, segments: int, *args) -> list:
-    """``work(share, *args)``'s results for each segment, in segment order, the segments shared
-    among the usable cores (`interleaved_map`)."""
-    out: list = [None] * segments
-    for share, results in interleaved_map(work, segments, *args):
-        for k, result in zip(share, results):
-            out[k] = result
-    return out
 
 
 def _routes_and_profiles(share: np.ndarray, sequence: Sequence, loci: list[Locus], route: str,

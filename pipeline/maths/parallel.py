@@ -21,7 +21,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-__all__ = ["usable_cores", "interleaved_map"]
+__all__ = ["usable_cores", "interleaved_map", "results_in_order"]
 
 
 def usable_cores() -> int:
@@ -48,9 +48,7 @@ def interleaved_map(work: Callable[..., Any], count: int, *args: Any,
     shares = [np.arange(i, count, workers) for i in range(workers)]
     if workers == 1:
         return [(shares[0], work(shares[0], *args))]
-    for stream in (sys.stdout, sys.stderr):     # or a worker would print it again
-        if stream is not None:
-            stream.flush()
+    _flush_output()                             # or a worker would print it again
     forked: list[tuple[int, int]] = []          # (pid, the read end of its pipe)
     try:
         for share in shares[1:]:
@@ -72,6 +70,23 @@ def interleaved_map(work: Callable[..., Any], count: int, *args: Any,
                 os.waitpid(pid, 0)
             os.close(read_end)
     return list(zip(shares, results))
+
+
+def results_in_order(work: Callable[..., list], count: int, *args: Any,
+                     workers: int | None = None) -> list:
+    """Item by item, in order, the results of ``work(share, *args)``, which returns a list
+    with one result for each item of its share (`interleaved_map`'s shares)."""
+    out: list = [None] * count
+    for share, results in interleaved_map(work, count, *args, workers=workers):
+        for index, result in zip(share, results):
+            out[index] = result
+    return out
+
+
+def _flush_output() -> None:
+    for stream in (sys.stdout, sys.stderr):
+        if stream is not None:          # None: the descriptor was closed when Python started
+            stream.flush()
 
 
 def _worker(work: Callable[..., Any], share: np.ndarray, args: tuple, pipe: int) -> None:
@@ -103,9 +118,7 @@ def _worker(work: Callable[..., Any], share: np.ndarray, args: tuple, pipe: int)
         status = 1
     finally:
         with contextlib.suppress(BaseException):
-            for stream in (sys.stdout, sys.stderr):
-                if stream is not None:
-                    stream.flush()
+            _flush_output()
         os._exit(status)
 
 

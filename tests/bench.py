@@ -2,8 +2,11 @@
 
 1. The connectedness locus: a 128 x 128 grid of a 3-map morph (dragon into Sierpinski) and of
    a 4-map morph (the four-corner square into the tree), cells per second.
-2. `make movie` on the default config from nothing: wall time per stage, the share of wall time
-   spent outside POV-Ray and ffmpeg, and the peak memory of the whole process tree.
+2. `make movie` on the default config and on the sierpinski-tree config from nothing: wall
+   time per stage, the render efficiency (POV-Ray's own CPU figures, and its processes' CPU as
+   the kernel counts it), what POV-Ray reaches alone (one process per frame, animation mode),
+   the least wall time any schedule could take here, the share of wall time spent outside
+   POV-Ray and ffmpeg, and the peak memory of the whole process tree.
 3. Render throughput: frames per minute with 1 and 2 local workers (one POV-Ray thread each)
    and with Dask on 2 local workers.
 4. The largest accepted map count: a small movie of a 255-map IFS, its peak memory.
@@ -71,13 +74,17 @@ def bench_locus() -> None:
 
 
 class TreeMemory:
-    """Samples the summed RSS of a process and all its descendants, and the machine's busy
-    CPU time (``busy``: (time, busy seconds of all cores) pairs, from /proc/stat)."""
+    """Samples the summed RSS of a process and all its descendants, the machine's busy CPU
+    time (``busy``: (time, busy seconds of all cores) pairs, from /proc/stat), and the CPU
+    time of every POV-Ray process among the descendants (``povray``: pid -> user + system
+    seconds, the last value seen; a POV-Ray spends its last 0.35 s idle before it exits, so
+    the last sample holds nearly all of it)."""
 
     def __init__(self, pid: int):
         self.root = psutil.Process(pid)
         self.peak = 0
         self.busy: list[tuple[float, float]] = []
+        self.povray: dict[int, float] = {}
         self.running = True
         self.thread = threading.Thread(target=self._run, daemon=True)
         self.thread.start()
@@ -89,7 +96,11 @@ class TreeMemory:
                 total = 0
                 for p in procs:
                     try:
-                        total += p.memory_info().rss
+                        with p.oneshot():       # one read of /proc/PID/stat for both
+                            total += p.memory_info().rss
+                            if p.name() == "povray":
+                                times = p.cpu_times()
+                                self.povray[p.pid] = times.user + times.system
                     except psutil.Error:
                         pass
                 self.peak = max(self.peak, total)
@@ -273,21 +284,29 @@ def bench_movie(name: str = "cloud.yaml", *, default: bool = True) -> None:
         # out its start-up, its front end and its output, which are CPU time too).
         print(f"- the cores were {watched[0].busy_share(start, end):.0%} busy during the "
               f"render (every process counted; POV-Ray's own figures are {efficiency:.0%})")
+        # The same measure with POV-Ray's CPU as the kernel counts it: every thread of its
+        # processes, its front end and start-up too (sampled every 50 ms while they ran).
+        counted = sum(watched[0].povray.values())
+        print(f"- POV-Ray's {len(watched[0].povray)} processes used {counted:.1f} CPU-s as the "
+              f"kernel counts them: by that count the render's efficiency is "
+              f"{counted / (render_wall * cores):.2f}")
         own, used = povray_own_share(root)
         print(f"- POV-Ray's own figures cover {own / used:.0%} of its processes' CPU time "
               f"(6 frames again, one at a time: {own:.2f} of {used:.2f} CPU-s), the most "
               f"the efficiency above can reach")
-        if default:
-            # The most any scheduling of POV-Ray could give, with nothing else working.
-            from pipeline.engine.frames import POVRAY_PER_CORE
-            for label, processes, animation in (
-                    ("one process per frame", POVRAY_PER_CORE * cores, False),
-                    ("animation mode (+KFI/+KFF)", POVRAY_PER_CORE * cores // 2, True)):
-                own, used, alone, same = povray_alone(root, processes, animation=animation)
-                print(f"- POV-Ray alone, every frame again with nothing else running, {label}, "
-                      f"{processes} processes: efficiency {own / (alone * cores):.3f} "
-                      f"({own:.1f} CPU-s in {alone:.1f} s; its figures cover {own / used:.1%}); "
-                      f"the film's pixels: {'yes' if same else 'NO'}")
+        # The most any scheduling of POV-Ray could give, with nothing else working.
+        from pipeline.engine.frames import POVRAY_PER_CORE
+        floor = None
+        for label, processes, animation in (
+                ("one process per frame", POVRAY_PER_CORE * cores, False),
+                ("animation mode (+KFI/+KFF)", POVRAY_PER_CORE * cores // 2, True)):
+            own, used, alone, same = povray_alone(root, processes, animation=animation)
+            floor = used / cores if floor is None else min(floor, used / cores)
+            print(f"- POV-Ray alone, every frame again with nothing else running, {label}, "
+                  f"{processes} processes: efficiency {own / (alone * cores):.3f} "
+                  f"[{'ok' if own / (alone * cores) >= 0.85 else 'LOW'} vs 0.85] "
+                  f"({own:.1f} CPU-s in {alone:.1f} s; its figures cover {own / used:.1%}); "
+                  f"the film's pixels: {'yes' if same else 'NO'}")
         if not default:
             return
         # ffmpeg's own time, as the movie stage measured it (the encode, then ffprobe's count).
@@ -301,6 +320,12 @@ def bench_movie(name: str = "cloud.yaml", *, default: bool = True) -> None:
               f"during the render: {max(0.0, outside - first - last):.1f} s; after the last "
               f"one, besides ffmpeg: {last:.1f} s")
         print(f"- total wall {wall:6.1f} s  [{'ok' if wall <= 30 else 'SLOW'} vs 30 s]")
+        # What this machine allows today: POV-Ray's processes' CPU packed on every core with
+        # nothing else running, then ffmpeg.
+        print(f"- the least any schedule could take here: the frames' {floor * cores:.1f} "
+              f"CPU-s of POV-Ray processes on {cores} cores, {floor:.1f} s, and ffmpeg's "
+              f"{ffmpeg:.1f} s: {floor + ffmpeg:.1f} s "
+              f"[{'under' if floor + ffmpeg <= 30 else 'OVER'} 30 s]")
         print(f"- outside POV-Ray and ffmpeg ({ffmpeg:.1f} s): {outside:.1f} s = "
               f"{outside / wall:.1%} of wall [{'ok' if outside / wall <= 0.05 else 'OVER'} vs 5%]")
         print(f"- peak memory of the whole process tree: {peak / 2**20:.0f} MiB "

@@ -78,36 +78,63 @@ class TreeMemory:
     time (``busy``: (time, busy seconds of all cores) pairs, from /proc/stat), and the CPU
     time of every POV-Ray process among the descendants (``povray``: pid -> user + system
     seconds, the last value seen; a POV-Ray spends its last 0.35 s idle before it exits, so
-    the last sample holds nearly all of it)."""
+    the last sample holds nearly all of it).
+
+    It reads /proc itself, one ``stat`` file a process, and only the processes that started
+    after it did: psutil's walk of the tree read every process on the machine at each sample
+    and took 6% of a core during a film, which came out of the film it measured."""
+
+    _TICK = os.sysconf("SC_CLK_TCK")
+    _PAGE = os.sysconf("SC_PAGE_SIZE")
 
     def __init__(self, pid: int):
-        self.root = psutil.Process(pid)
+        self.pid = pid
         self.peak = 0
         self.busy: list[tuple[float, float]] = []
         self.povray: dict[int, float] = {}
+        # Processes that were there before the root: never its descendants, never read.
+        self._older = {int(name) for name in os.listdir("/proc") if name.isdigit()} - {pid}
         self.running = True
         self.thread = threading.Thread(target=self._run, daemon=True)
         self.thread.start()
 
     def _run(self) -> None:
         while self.running:
-            try:
-                procs = [self.root] + self.root.children(recursive=True)
-                total = 0
-                for p in procs:
-                    try:
-                        with p.oneshot():       # one read of /proc/PID/stat for both
-                            total += p.memory_info().rss
-                            if p.name() == "povray":
-                                times = p.cpu_times()
-                                self.povray[p.pid] = times.user + times.system
-                    except psutil.Error:
-                        pass
-                self.peak = max(self.peak, total)
-                times = psutil.cpu_times()
-                self.busy.append((time.time(), sum(times) - times.idle - times.iowait))
-            except psutil.Error:
-                return
+            present = {int(name) for name in os.listdir("/proc") if name.isdigit()}
+            self._older &= present              # a pid that is gone may come back as ours
+            parents, rss, cpu, names = {}, {}, {}, {}
+            for pid in present - self._older:
+                try:
+                    with open(f"/proc/{pid}/stat", "rb") as handle:
+                        stat = handle.read()
+                except OSError:
+                    continue
+                # "pid (comm) state ppid ...": the name may hold spaces and parentheses.
+                names[pid] = stat[stat.index(b"(") + 1:stat.rindex(b")")]
+                fields = stat[stat.rindex(b")") + 2:].split()
+                parents[pid] = int(fields[1])
+                cpu[pid] = (int(fields[11]) + int(fields[12])) / self._TICK
+                rss[pid] = int(fields[21]) * self._PAGE
+            if self.pid not in parents:
+                return                          # the root has been reaped
+            tree, frontier = {self.pid}, [self.pid]
+            children: dict[int, list[int]] = {}
+            for pid, parent in parents.items():
+                children.setdefault(parent, []).append(pid)
+            while frontier:
+                for child in children.get(frontier.pop(), ()):
+                    if child not in tree:
+                        tree.add(child)
+                        frontier.append(child)
+            self.peak = max(self.peak, sum(rss[pid] for pid in tree))
+            for pid in tree:
+                if names[pid] == b"povray":
+                    self.povray[pid] = cpu[pid]
+            with open("/proc/stat", "rb") as handle:
+                # cpu  user nice system idle iowait irq softirq steal (guest is in user)
+                ticks = [int(x) for x in handle.readline().split()[1:9]]
+            busy = sum(ticks) - ticks[3] - ticks[4]
+            self.busy.append((time.time(), busy / self._TICK))
             time.sleep(0.05)
 
     def busy_share(self, start: float, end: float) -> float:
@@ -301,7 +328,8 @@ def bench_movie(name: str = "cloud.yaml", *, default: bool = True) -> None:
                 ("one process per frame", POVRAY_PER_CORE * cores, False),
                 ("animation mode (+KFI/+KFF)", POVRAY_PER_CORE * cores // 2, True)):
             own, used, alone, same = povray_alone(root, processes, animation=animation)
-            floor = used / cores if floor is None else min(floor, used / cores)
+            if floor is None:               # the film's own way: one process a frame
+                floor = used / cores
             print(f"- POV-Ray alone, every frame again with nothing else running, {label}, "
                   f"{processes} processes: efficiency {own / (alone * cores):.3f} "
                   f"[{'ok' if own / (alone * cores) >= 0.85 else 'LOW'} vs 0.85] "
@@ -320,10 +348,10 @@ def bench_movie(name: str = "cloud.yaml", *, default: bool = True) -> None:
               f"during the render: {max(0.0, outside - first - last):.1f} s; after the last "
               f"one, besides ffmpeg: {last:.1f} s")
         print(f"- total wall {wall:6.1f} s  [{'ok' if wall <= 30 else 'SLOW'} vs 30 s]")
-        # What this machine allows today: POV-Ray's processes' CPU packed on every core with
-        # nothing else running, then ffmpeg.
-        print(f"- the least any schedule could take here: the frames' {floor * cores:.1f} "
-              f"CPU-s of POV-Ray processes on {cores} cores, {floor:.1f} s, and ffmpeg's "
+        # What this machine allows today: POV-Ray's processes' CPU (one a frame, as the film
+        # renders) packed on every core with nothing else running, then ffmpeg.
+        print(f"- the least any schedule of these POV-Ray runs could take here: their "
+              f"{floor * cores:.1f} CPU-s on {cores} cores, {floor:.1f} s, and ffmpeg's "
               f"{ffmpeg:.1f} s: {floor + ffmpeg:.1f} s "
               f"[{'under' if floor + ffmpeg <= 30 else 'OVER'} 30 s]")
         print(f"- outside POV-Ray and ffmpeg ({ffmpeg:.1f} s): {outside:.1f} s = "

@@ -188,19 +188,26 @@ def povray_intervals(logs: Path) -> tuple[float, list[tuple[float, float]]]:
     return cpu, intervals
 
 
+def frame_command(log: Path) -> tuple[list[str], str]:
+    """The POV-Ray command that renders a frame alone to standard output, and its folder,
+    from the frame's log (a frame rendered in a run of several has that run's command)."""
+    import shlex
+    head = log.read_text().splitlines()
+    command = shlex.split(head[1].removeprefix("command: "))
+    flags = [a for a in command[1:] if not a.startswith(("+I", "+O", "+KFI", "+KFF"))]
+    return [command[0], f"+I{log.stem}.pov", "+O-"] + flags, head[2].removeprefix("cwd: ")
+
+
 def povray_own_share(root: Path, frames: int = 6) -> tuple[float, float]:
     """Render a few frames again, one at a time, from the commands their logs hold, and
     compare POV-Ray's own CPU-seconds with what its processes used in all (user + system, of
     the child processes): (own, all).  The difference is POV-Ray's start-up, front end and
     output, which its figures leave out; no way of scheduling POV-Ray recovers it."""
     import resource
-    import shlex
     own = 0.0
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     for log in sorted((root / "logs").glob("frame_*.log"))[:frames]:
-        head = log.read_text().splitlines()
-        command = shlex.split(head[1].removeprefix("command: "))
-        cwd = head[2].removeprefix("cwd: ")
+        command, cwd = frame_command(log)
         done = subprocess.run(command, cwd=cwd, stdout=subprocess.DEVNULL,  # +O-: the PNG
                               stderr=subprocess.PIPE, text=True)
         own += sum(float(x) for x in re.findall(r"([0-9.]+) CPU-seconds total", done.stderr))
@@ -216,15 +223,12 @@ def povray_alone(root: Path, processes: int, *,
     consecutive frames, each frame's scene included by its frame_number.  Returns POV-Ray's
     own CPU-seconds, its processes' CPU-seconds, the wall time, and whether every frame came
     out with the film's pixels.  The bound of what scheduling POV-Ray alone can reach."""
-    import shlex
     from concurrent.futures import ThreadPoolExecutor
 
     import OpenImageIO as oiio
     logs = sorted((root / "logs").glob("frame_*.log"))
-    head = logs[0].read_text().splitlines()
-    command = shlex.split(head[1].removeprefix("command: "))
-    scenes = Path(head[2].removeprefix("cwd: "))
-    flags = [a for a in command[1:] if not a.startswith(("+I", "+O"))]
+    command, cwd = frame_command(logs[0])
+    scenes, flags = Path(cwd), command[3:]
     frames = len(logs)
 
     def run(job: tuple[list[str], Path | None]) -> tuple[float, float]:

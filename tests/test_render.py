@@ -161,3 +161,58 @@ def test_a_frame_is_done_once_its_image_is_whole_not_when_povray_exits(tmp_path,
     while (povrays() or children._children) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert not povrays() and not children._children   # it ended on its own, and was reaped
+
+
+# --- several frames in one POV-Ray (its animation mode) -----------------------------------------
+
+def _frames_of(pipeline: Pipeline, frames: list[int]):
+    return [read_image(pipeline.ws.frame_png(k), as_bytes=True) for k in frames]
+
+
+def test_frames_rendered_in_one_povray_match_frames_rendered_alone(tmp_path):
+    from pipeline.tools.povray import render_frames
+    alone = Pipeline(load_config(CONFIG), tmp_path / "alone", quiet=True)
+    alone.update("scenes")
+    for job in alone.frame_jobs([0, 3, 4, 5]):
+        assert render_frame(job) == "rendered"
+    together = Pipeline(load_config(CONFIG), tmp_path / "together", quiet=True)
+    together.update("scenes")
+    jobs = together.frame_jobs([0, 3, 4, 5])
+    assert [status for _, status in render_frames(jobs)] == ["rendered"] * 4
+    for a, b in zip(_frames_of(alone, [0, 3, 4, 5]), _frames_of(together, [0, 3, 4, 5])):
+        assert np.array_equal(a, b)
+    for k, job in enumerate(jobs):
+        assert job.is_fresh()
+        log = open(job.log).read()
+        # Its own statistics only, and how it was rendered.
+        assert log.count("Trace Time:") == 1 and log.count("CPU-seconds total") == 3, log
+        assert f"run: frame {k + 1} of 4 of one POV-Ray (frames 0 3 4 5)" in log
+        assert log.startswith(f"frame {job.frame} host ") and " exit 0 started " in log
+    scenes = together.ws.root / "scenes"
+    assert not list(scenes.glob(".frames.*")) and not list(scenes.parent.rglob("*partial*"))
+    assert [status for _, status in render_frames(jobs)] == ["skipped"] * 4
+
+
+def test_a_frame_povray_fails_on_in_a_run_is_named_and_the_rest_render(tmp_path):
+    import fcntl
+
+    from pipeline.tools.povray import render_frames
+    pipeline = Pipeline(load_config(CONFIG), tmp_path, quiet=True)
+    pipeline.update("scenes")
+    broken = pipeline.ws.root / "scenes" / "frame_0002.pov"
+    broken.write_text(broken.read_text() + "\nthis is not SDL {\n")
+    jobs = pipeline.frame_jobs(list(range(6)))
+    # Frame 5 is another process's (its lock held): left to it, not waited for.
+    lock = jobs[5].lock_path()
+    lock.parent.mkdir(parents=True, exist_ok=True)
+    with open(lock, "a") as held:
+        fcntl.flock(held, fcntl.LOCK_EX)
+        statuses = dict((job.frame, status) for job, status in render_frames(jobs))
+    assert [statuses[k] for k in (0, 1, 3, 4)] == ["rendered"] * 4 and statuses[5] == "busy"
+    assert isinstance(statuses[2], RenderError) and str(broken) in str(statuses[2])
+    assert not pipeline.ws.frame_png(2).exists() and not pipeline.ws.frame_png(5).exists()
+    # Frames 0 and 1 came from the run; 2 failed there, alone again, and 3 and 4 alone.
+    logs = {k: open(jobs[k].log).read() for k in range(5)}
+    assert "run: frame 1 of 5" in logs[0] and "run: frame 2 of 5" in logs[1]
+    assert all("run: frame" not in logs[k] for k in (2, 3, 4))
+    assert "failed" in logs[2]

@@ -337,6 +337,9 @@ def test_the_partials_of_a_killed_run_are_removed_by_the_next(tmp_path):
     # beside its image in earlier versions: both of a dead process on this host.
     dead = [frames / f".frame_000{k}.{povray._host()}.{process.pid}.partial.{suffix}"
             for k, suffix in ((1, "png"), (2, "pov-state"))]
+    # And the scene that has one POV-Ray render several frames, of a dead run.
+    scenes = out / NAME / "scenes"
+    dead.append(scenes / f".frames.{povray._host()}.{process.pid}.1234.pov")
     for path in dead:
         path.write_bytes(b"\x89PNG")
     # A partial of a live process (this one) on this host is never touched.
@@ -345,6 +348,7 @@ def test_the_partials_of_a_killed_run_are_removed_by_the_next(tmp_path):
     result = run_pipeline("render", CONFIG, "--output", out, "--frames", "0-3", "--quiet")
     assert result.returncode == 0, result.stderr
     assert partials(out) == [live]
+    assert not any(path.exists() for path in dead)
 
 
 # --- 5. one frame, one render, however many runs -------------------------------------------------
@@ -354,14 +358,19 @@ def _counting_povray(tmp_path: Path) -> tuple[Path, Path]:
     # so does this stand-in's echo, whose line and newline two calls at once would interleave.
     counter = tmp_path / "renders"
     counter.mkdir()
+    # A run of several frames reads a driver scene that includes each frame's scene.
     fake = fake_povray(tmp_path / "povray",
-                       f'mktemp -p {shlex.quote(str(counter))} "$scene.XXXXXX" >/dev/null\n'
+                       'scenes="$scene"\n'
+                       '[[ "$scene" == .frames.* ]] && scenes=$(grep -o "frame_[0-9]*[.]pov" "$scene")\n'
+                       f'for s in $scenes; do mktemp -p {shlex.quote(str(counter))} "$s.XXXXXX" '
+                       '>/dev/null; done\n'
                        f'exec {shlex.quote(REAL_POVRAY)} "$@"\n')
     return fake, counter
 
 
 def _rendered(counter: Path) -> list[str]:
-    """The scenes the counting stand-in was called for, one entry per call, sorted."""
+    """The frames' scenes the counting stand-in rendered, one entry per frame a call
+    rendered, sorted."""
     return sorted(p.name.rsplit(".", 1)[0] for p in counter.iterdir())
 
 

@@ -13,6 +13,7 @@ import os
 import queue
 import sys
 import threading
+from collections import deque
 from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Callable, Iterable
@@ -20,7 +21,8 @@ from typing import Callable, Iterable
 from ..formats.checkout import SCENES_DIR
 from ..formats.workspace import Workspace
 from ..tools.children import clear_stop, request_stop, stop_requested
-from ..tools.povray import FrameJob, RenderError, frame_job, remove_stale_partials, render_frame
+from ..tools.povray import (FRAMES_PER_RUN, FrameJob, RenderError, frame_job,
+                            remove_stale_partials, render_frame, render_frames)
 
 __all__ = ["render_local", "parse_frame_range", "shard_frames", "parse_shard", "render_frame_parser",
            "render_frame_command"]
@@ -52,7 +54,9 @@ def render_local(jobs: Iterable[FrameJob], *, workers: int, threads: int, retrie
     called for each frame rendered (and checked whole).
 
     Every frame is attempted even when others fail; returns (frames rendered, errors).
-    Threads, not processes: each one only waits for its POV-Ray.
+    Threads, not processes: each one only waits for its POV-Ray.  A free worker takes its
+    share of the frames waiting (up to ``FRAMES_PER_RUN``) and renders them with one POV-Ray
+    (:func:`render_frames`): one at a time while the scenes come in and near the end.
 
     A frame that another process is rendering (it holds the frame's lock) is put back at the
     end of the queue, to be waited for only when nothing else is left, so no worker sits
@@ -96,27 +100,37 @@ def render_local(jobs: Iterable[FrameJob], *, workers: int, threads: int, retrie
     feeder = threading.Thread(target=feed, name="frame-feeder", daemon=True)
     try:
         with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
-            running: dict[Future, FrameJob] = {}
+            running: dict[Future, list[FrameJob]] = {}
+            pending: deque[FrameJob] = deque()   # scenes written, no POV-Ray free yet
             busy: list[FrameJob] = []       # rendered by another process: waited for last
 
-            def submit(job: FrameJob, blocking: bool) -> None:
-                future = pool.submit(render_frame, job, threads=threads, retries=retries,
-                                     timeout=timeout, blocking=blocking)
-                running[future] = job
+            def submit(batch: list[FrameJob], future: Future) -> None:
+                running[future] = batch
                 future.add_done_callback(lambda f: events.put(("done", f)))
+
+            def launch() -> None:
+                # Each free POV-Ray takes its share of the frames waiting, up to
+                # FRAMES_PER_RUN in one run: one at a time while the scenes come in, and
+                # again at the end, so that no core is left idle behind a long run.
+                while pending and len(running) < max(1, workers):
+                    size = min(FRAMES_PER_RUN, -(-len(pending) // max(1, workers)))
+                    batch = [pending.popleft() for _ in range(size)]
+                    submit(batch, pool.submit(render_frames, batch, threads=threads,
+                                              retries=retries, timeout=timeout))
 
             feeder.start()
             fed = False
             try:
-                while not fed or running or busy:
-                    if fed and not running:     # nothing else left: wait for the others
+                while not fed or running or pending or busy:
+                    if fed and not running and not pending:   # left: wait for the others
                         for job in busy:
-                            submit(job, True)
+                            submit([job], pool.submit(_render_waiting, job, threads=threads,
+                                                      retries=retries, timeout=timeout))
                         busy = []
                         continue
                     kind, item = events.get()
                     if kind == "job":
-                        submit(item, False)
+                        pending.append(item)
                     elif kind == "fresh":
                         if meter is not None:
                             meter.update(1)
@@ -125,21 +139,21 @@ def render_local(jobs: Iterable[FrameJob], *, workers: int, threads: int, retrie
                     elif kind == "error":
                         raise item
                     else:
-                        job = running.pop(item)
-                        try:
-                            status = item.result()
-                        except RenderError as exc:
-                            errors.append(exc)
-                            status = "failed"
-                        if status == "busy":        # another process renders it: wait last
-                            busy.append(job)
-                            continue
-                        if status == "rendered":
-                            rendered += 1
-                            if on_rendered is not None:
-                                on_rendered(job)
-                        if meter is not None:
-                            meter.update(1)
+                        running.pop(item)
+                        for job, status in item.result():
+                            if isinstance(status, RenderError):
+                                errors.append(status)
+                                status = "failed"
+                            if status == "busy":    # another process renders it: wait last
+                                busy.append(job)
+                                continue
+                            if status == "rendered":
+                                rendered += 1
+                                if on_rendered is not None:
+                                    on_rendered(job)
+                            if meter is not None:
+                                meter.update(1)
+                    launch()
             except BaseException as exc:
                 for future in running:
                     future.cancel()
@@ -159,6 +173,15 @@ def render_local(jobs: Iterable[FrameJob], *, workers: int, threads: int, retrie
             meter.close()
     errors.sort(key=lambda e: e.frame)
     return rendered, errors
+
+
+def _render_waiting(job: FrameJob, *, threads: int, retries: int,
+                    timeout: float | None) -> list[tuple[FrameJob, str | RenderError]]:
+    """A frame another process held: waited for under its lock, then rendered if need be."""
+    try:
+        return [(job, render_frame(job, threads=threads, retries=retries, timeout=timeout))]
+    except RenderError as exc:
+        return [(job, exc)]
 
 
 class _LogProgress:
@@ -277,7 +300,7 @@ def render_frame_command(argv: list[str]) -> int:
     ws = Workspace(root.parent, root.name)
     settings = {"width": args.width, "height": args.height, "quality": args.quality,
                 "antialias": args.antialias}
-    remove_stale_partials(ws.frames_dir, timeout=args.timeout)
+    remove_stale_partials(ws.frames_dir, scenes_dir=ws.scenes_dir, timeout=args.timeout)
     jobs = [frame_job(ws, int(frame), style=args.style, settings=settings,
                       stage_digest=args.stage_digest, scenes_dir=SCENES_DIR)
             for frame in args.frames]

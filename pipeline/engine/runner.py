@@ -504,7 +504,8 @@ class Pipeline:
         jobs = self.frame_jobs(frames) if source is None else source
         # What an interrupted or killed run left (only files no live process is writing).
         from ..tools.povray import remove_stale_partials
-        remove_stale_partials(self.ws.frames_dir, timeout=settings.timeout)
+        remove_stale_partials(self.ws.frames_dir, scenes_dir=self.ws.scenes_dir,
+                              timeout=settings.timeout)
         if executor == "dask":
             from ..tools.dask import render_on_dask
             try:

@@ -27,6 +27,11 @@ What can go wrong with a run, and what is done about it:
 - A frame being rendered by one process is not rendered by another: each frame is rendered under
   its own lock (``OUTPUT/NAME/.locks/frames/frame_NNNN.lock``), and freshness is checked again
   once the lock is held.
+- Several frames may share one POV-Ray (:func:`render_frames`, its animation mode): a driver
+  scene beside the frames' scenes (``.frames.HOST.PID.THREAD.pov``) includes each one by
+  ``frame_number``, and the PNGs follow one another on standard output.  Each frame is kept
+  as it comes, as a frame alone is; what the run did not finish is rendered one frame a
+  POV-Ray.  The driver of a run that died is removed by the next run, as its partials are.
 
 This module imports only the standard library: ``python -m pipeline render-frame`` runs once
 per group of frames under ``make -j`` and must start fast.
@@ -58,14 +63,20 @@ from .children import (Interrupted, check_stop, kill_process_group, register_chi
                        stop_requested, unregister_child)
 
 __all__ = ["RenderError", "FrameJob", "frame_job", "povray_command", "render_frame",
-           "remove_stale_partials", "POVRAY"]
+           "render_frames", "remove_stale_partials", "FRAMES_PER_RUN", "POVRAY"]
 
 POVRAY = os.environ.get("POVRAY", "povray")
 _TAIL_LINES = 8
 # What POV-Ray may be shown on its command line: it splits options at spaces and quotes, reads
 # ';' as a comment, '=' as an INI assignment and '#' as a comment, and mangles non-ASCII names.
 _SAFE_NAME = re.compile(r"[A-Za-z0-9_./-]+")
-_PARTIAL = re.compile(r"\.(frame_\d+)\.(.+)\.(\d+)\.partial\.(png|pov-state)")
+_PARTIAL = re.compile(r"\.(?P<frame>frame_\d+)\.(?P<host>.+)\.(?P<pid>\d+)\.partial\.(png|pov-state)")
+# The scene that has one POV-Ray render several frames (see render_frames), in the scenes folder.
+_DRIVER = re.compile(r"\.frames\.(?P<host>.+)\.(?P<pid>\d+)\.\d+\.pov")
+# Consecutive frames one POV-Ray may render in its animation mode (render_frames): each
+# frame given its own process costs POV-Ray's start-up again, 2 to 9% of a film's POV-Ray
+# CPU, and the frames a run holds are not the others' to take until it is done with them.
+FRAMES_PER_RUN = 6
 
 
 class RenderError(RuntimeError):
@@ -173,36 +184,40 @@ def _pid_is_alive(pid: int) -> bool:
     return True
 
 
-def remove_stale_partials(frames_dir: str | Path, *, frame: str | None = None,
-                          timeout: float | None = None) -> int:
+def remove_stale_partials(frames_dir: str | Path, *, scenes_dir: str | Path | None = None,
+                          frame: str | None = None, timeout: float | None = None) -> int:
     """Remove the partial files (``.frame_NNNN.HOST.PID.partial.png`` and POV-Ray's
-    ``.partial.pov-state``) that no live run is writing; returns how many were removed.
+    ``.partial.pov-state``) that no live run is writing, and in ``scenes_dir`` the driver
+    scenes of runs of several frames (``.frames.HOST.PID.THREAD.pov``) that no live run
+    reads; returns how many were removed.
 
     A file is stale when its process, on this host, is gone, or (from any host) when it is
     older than twice the render timeout plus a minute: no live attempt lasts that long.  The
-    partials of this process are left alone here (its own attempts remove theirs), as are those
-    of live processes.  ``frame`` ('frame_0003') limits it to one frame's files.
+    files of this process are left alone here (its own attempts remove theirs), as are those
+    of live processes.  ``frame`` ('frame_0003') limits it to one frame's partial files.
     """
     host, me, removed = _host(), os.getpid(), 0
     too_old = 2 * (timeout or 600.0) + 60.0
-    try:
-        entries = list(os.scandir(frames_dir))
-    except (FileNotFoundError, NotADirectoryError):
-        return 0
-    for entry in entries:
-        match = _PARTIAL.fullmatch(entry.name)
-        if not match or (frame is not None and match.group(1) != frame):
-            continue
-        owner_host, pid = match.group(2), int(match.group(3))
+    folders = [(frames_dir, _PARTIAL)] + ([(scenes_dir, _DRIVER)] if scenes_dir else [])
+    for folder, pattern in folders:
         try:
-            age = time.time() - entry.stat(follow_symlinks=False).st_mtime
-        except FileNotFoundError:
+            entries = list(os.scandir(folder))
+        except (FileNotFoundError, NotADirectoryError):
             continue
-        dead = owner_host == host and pid != me and not _pid_is_alive(pid)
-        if dead or age > too_old:
-            with contextlib.suppress(FileNotFoundError):
-                os.unlink(entry.path)
-                removed += 1
+        for entry in entries:
+            match = pattern.fullmatch(entry.name)
+            if not match or (frame is not None and match.groupdict().get("frame") != frame):
+                continue
+            owner_host, pid = match["host"], int(match["pid"])
+            try:
+                age = time.time() - entry.stat(follow_symlinks=False).st_mtime
+            except FileNotFoundError:
+                continue
+            dead = owner_host == host and pid != me and not _pid_is_alive(pid)
+            if dead or age > too_old:
+                with contextlib.suppress(FileNotFoundError):
+                    os.unlink(entry.path)
+                    removed += 1
     return removed
 
 
@@ -411,6 +426,186 @@ def render_frame(job: FrameJob, *, threads: int = 1, retries: int = 0,
 
 # The density style's scene file: rendered in this process by pipeline/scene/flame.py.
 DENSITY_SCENE = ".flame.json"
+
+
+def render_frames(jobs: list[FrameJob], *, threads: int = 1, retries: int = 0,
+                  timeout: float | None = None) -> list[tuple[FrameJob, str | RenderError]]:
+    """Render several frames, with one POV-Ray where it can: each job's status ('skipped',
+    'rendered', 'busy': another process holds its lock) or its RenderError, in order.
+
+    The frames that need rendering are taken under their locks (never waited for) and given
+    to one POV-Ray in its animation mode (``+KFI``/``+KFF``), whose driver scene includes each
+    frame's scene by ``frame_number``: the same scenes, the same pixels, one start-up.  Its
+    PNGs come one after another on standard output, and each frame is written, stamped and
+    logged as soon as its image is whole and its statistics are out.  A frame the run did
+    not finish (POV-Ray failed on it, or ran out of time) and every frame after it are then
+    rendered one POV-Ray each, with their retries, which name what went wrong.
+
+    Raises Interrupted when a signal stopped the run (the frames finished before are kept).
+    """
+    if len(jobs) == 1 or any(job.pov.endswith(DENSITY_SCENE) for job in jobs):
+        results: list[tuple[FrameJob, str | RenderError]] = []
+        for job in jobs:
+            try:
+                results.append((job, render_frame(job, threads=threads, retries=retries,
+                                                  timeout=timeout, blocking=False)))
+            except RenderError as exc:
+                results.append((job, exc))
+        return results
+    status: dict[int, str | RenderError] = {}
+    with contextlib.ExitStack() as locks:
+        todo: list[tuple[FrameJob, str]] = []
+        for job in jobs:
+            digest = job.digest()
+            if job.is_fresh(digest):
+                status[job.frame] = "skipped"
+            elif not Path(job.pov).is_file():
+                status[job.frame] = RenderError(job.frame, Path(job.pov), "scene file is missing")
+            elif not locks.enter_context(_frame_lock(job, False)):
+                status[job.frame] = "busy"
+            elif job.is_fresh(digest):      # rendered by another process a moment ago
+                status[job.frame] = "skipped"
+            else:
+                todo.append((job, digest))
+        done = _render_batch_locked(todo, threads=threads, timeout=timeout) \
+            if len(todo) > 1 else set()
+        for job, digest in todo:
+            if job.frame in done:
+                status[job.frame] = "rendered"
+                continue
+            try:
+                status[job.frame] = _render_locked(job, digest, threads=threads,
+                                                   retries=retries, timeout=timeout)
+            except RenderError as exc:
+                status[job.frame] = exc
+    return [(job, status[job.frame]) for job in jobs]
+
+
+def _png_end(data: bytes | bytearray, start: int) -> int | None:
+    """Where the PNG that begins at ``start`` ends (after its IEND chunk), walking its chunks;
+    None while it is incomplete, or when what is there is not a PNG's chunk structure."""
+    if data[start:start + 8] != b"\x89PNG\r\n\x1a\n":
+        return None
+    at = start + 8
+    while at + 8 <= len(data):
+        length = int.from_bytes(data[at:at + 4], "big")
+        end = at + 12 + length              # length, type, data, CRC
+        if end > len(data):
+            return None
+        if data[at + 4:at + 8] == b"IEND":
+            return end
+        at = end
+    return None
+
+
+def _render_batch_locked(todo: list[tuple[FrameJob, str]], *, threads: int,
+                         timeout: float | None) -> set[int]:
+    """One POV-Ray in animation mode for the frames of ``todo`` (their locks held); returns
+    the frames it finished (written, stamped, logged).  Anything that keeps the run from
+    starting (a name POV-Ray could misread, the styles' link) leaves every frame to the
+    single renders, which report it."""
+    first = todo[0][0]
+    scenes = Path(first.pov).resolve().parent
+    if any(Path(job.pov).resolve().parent != scenes or job.settings != first.settings
+           or not _SAFE_NAME.fullmatch(Path(job.pov).name) for job, _ in todo):
+        return set()
+    try:
+        library = _styles_link(scenes, Path(first.scenes_dir))
+    except OSError:
+        return set()
+    driver = scenes / f".frames.{_host()}.{os.getpid()}.{threading.get_ident()}.pov"
+    cases = "".join(f'#case ({i}) #include "{Path(job.pov).name}" #break\n'
+                    for i, (job, _) in enumerate(todo))
+    settings = dict(first.settings, threads=threads)
+    width, height = int(settings["width"]), int(settings["height"])
+    command = povray_command(driver, "-", settings, Path(library)) + \
+        ["+KFI0", f"+KFF{len(todo) - 1}"]
+    frames = " ".join(str(job.frame) for job, _ in todo)
+    done: set[int] = set()
+    began = [time.time(), time.monotonic()]
+
+    def finished(k: int, image: bytes, said: str) -> bool:
+        """Frame ``k`` of the run: its image and its part of POV-Ray's messages."""
+        job, digest = todo[k]
+        png = Path(job.png).resolve()
+        seconds = time.monotonic() - began[1]
+        problem = png_bytes_problem(image, width, height)
+        temp = png.parent / f".{png.stem}.{_host()}.{os.getpid()}.partial.png"
+        if problem is None:
+            png.parent.mkdir(parents=True, exist_ok=True)
+            problem = _write_image(image, temp)
+        if problem is not None:
+            temp.unlink(missing_ok=True)
+            return False
+        write_atomic(job.log, f"frame {job.frame} host {socket.gethostname()} attempt 1 "
+                              f"seconds {seconds:.2f} exit 0 started {began[0]:.3f}\n"
+                              f"command: {' '.join(command)}\ncwd: {scenes}\n"
+                              f"run: frame {k + 1} of {len(todo)} of one POV-Ray "
+                              f"(frames {frames})\n" + said)
+        os.replace(temp, png)
+        write_atomic(job.stamp, digest)
+        done.add(job.frame)
+        began[:] = [time.time(), time.monotonic()]
+        return True
+
+    try:
+        write_atomic(driver, "// Frames rendered by one POV-Ray: its frame_number picks the "
+                             "scene.\n#switch (frame_number)\n" + cases + "#end\n")
+        _run_batch(command, scenes, timeout, len(todo), finished)
+    finally:
+        driver.unlink(missing_ok=True)
+    return done
+
+
+def _run_batch(command: list[str], cwd: Path, timeout: float | None, count: int,
+               finished: Callable[[int, bytes, str], bool]) -> None:
+    """Run an animation of ``count`` frames; ``finished(k, image, messages)`` is called for
+    each frame, in order, once its PNG is whole and its statistics are out, and says whether
+    it was kept.  Returns when every frame is kept (POV-Ray's exit is awaited beside the next
+    frames, as for one frame), when POV-Ray ends, or when one was not kept or took longer
+    than ``timeout`` seconds (POV-Ray's process group is killed then)."""
+    try:
+        process = subprocess.Popen(_UNBUFFERED + command, cwd=cwd, stdin=subprocess.DEVNULL,
+                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                   start_new_session=True)
+    except OSError:
+        return
+    out, err = bytearray(), bytearray()
+    kept, image_at, said_at, ended_early = 0, 0, 0, False
+    try:
+        register_child(process)
+        deadline = None if timeout is None else time.monotonic() + timeout
+        with selectors.DefaultSelector() as streams:
+            streams.register(process.stdout, selectors.EVENT_READ, out)
+            streams.register(process.stderr, selectors.EVENT_READ, err)
+            while streams.get_map() and kept < count:
+                left = None if deadline is None else deadline - time.monotonic()
+                if left is not None and left <= 0:
+                    return                       # out of time: killed below
+                for key, _ in streams.select(left):
+                    chunk = os.read(key.fd, 1 << 16)
+                    if not chunk:
+                        streams.unregister(key.fileobj)
+                    else:
+                        key.data.extend(chunk)
+                # Each frame whose image is whole and whose statistics are out, in order.
+                while kept < count:
+                    image_end = _png_end(out, image_at)
+                    figures = _LAST_FIGURES.search(err, said_at)
+                    if image_end is None or figures is None:
+                        break
+                    if not finished(kept, bytes(out[image_at:image_end]),
+                                    err[said_at:figures.end()].decode(errors="replace")):
+                        return
+                    kept, image_at, said_at = kept + 1, image_end, figures.end()
+                    deadline = None if timeout is None else time.monotonic() + timeout
+        ended_early = kept == count and b"POV-Ray finished" not in err
+    finally:
+        if ended_early and stop_requested() is None:
+            threading.Thread(target=_await_exit, args=(process,), daemon=True,
+                             name="POV-Ray's exit").start()
+        else:
+            _close(process)             # kills the group if it is still running
 
 
 def _render_density_locked(job: FrameJob, digest: str) -> str:

@@ -73,9 +73,11 @@ _SAFE_NAME = re.compile(r"[A-Za-z0-9_./-]+")
 _PARTIAL = re.compile(r"\.(?P<frame>frame_\d+)\.(?P<host>.+)\.(?P<pid>\d+)\.partial\.(png|pov-state)")
 # The scene that has one POV-Ray render several frames (see render_frames), in the scenes folder.
 _DRIVER = re.compile(r"\.frames\.(?P<host>.+)\.(?P<pid>\d+)\.\d+\.pov")
-# Consecutive frames one POV-Ray may render in its animation mode (render_frames): each
-# frame given its own process costs POV-Ray's start-up again, 2 to 9% of a film's POV-Ray
-# CPU, and the frames a run holds are not the others' to take until it is done with them.
+# The most frames one POV-Ray renders in its animation mode (render_frames).  A frame in a
+# process of its own pays POV-Ray's start-up again: on the default film, POV-Ray's own
+# figures cover 87% of its processes' CPU one frame a process and 89% six frames a process.
+# More frames a run would save little more, and the frames a run holds are not the other
+# workers' to take until it is done with them.
 FRAMES_PER_RUN = 6
 
 

@@ -1,5 +1,7 @@
 """POV-Ray for real: frames render, failures are reported, and outputs are whole."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -178,7 +180,16 @@ def test_frames_rendered_in_one_povray_match_frames_rendered_alone(tmp_path):
     together = Pipeline(load_config(CONFIG), tmp_path / "together", quiet=True)
     together.update("scenes")
     jobs = together.frame_jobs([0, 3, 4, 5])
-    assert [status for _, status in render_frames(jobs)] == ["rendered"] * 4
+    # Each frame is told as soon as it is kept: its image in place, the next ones not yet.
+    told = []
+
+    def on_frame(job, status):
+        later = [j for j in jobs if j.frame > job.frame]
+        told.append((job.frame, status, job.is_fresh(),
+                     any(Path(j.png).exists() for j in later)))
+
+    assert [status for _, status in render_frames(jobs, on_frame=on_frame)] == ["rendered"] * 4
+    assert told == [(k, "rendered", True, False) for k in (0, 3, 4, 5)]
     for a, b in zip(_frames_of(alone, [0, 3, 4, 5]), _frames_of(together, [0, 3, 4, 5])):
         assert np.array_equal(a, b)
     for k, job in enumerate(jobs):

@@ -108,6 +108,10 @@ def render_local(jobs: Iterable[FrameJob], *, workers: int, threads: int, retrie
                 running[future] = batch
                 future.add_done_callback(lambda f: events.put(("done", f)))
 
+            def frame_done(job: FrameJob, status: str | RenderError) -> None:
+                # Each frame as its status is known; its run's "done" follows its frames.
+                events.put(("frame", (job, status)))
+
             def launch() -> None:
                 # Each free POV-Ray takes its share of the frames waiting, up to
                 # FRAMES_PER_RUN in one run: one at a time while the scenes come in, and
@@ -116,7 +120,8 @@ def render_local(jobs: Iterable[FrameJob], *, workers: int, threads: int, retrie
                     size = min(FRAMES_PER_RUN, -(-len(pending) // max(1, workers)))
                     batch = [pending.popleft() for _ in range(size)]
                     submit(batch, pool.submit(render_frames, batch, threads=threads,
-                                              retries=retries, timeout=timeout))
+                                              retries=retries, timeout=timeout,
+                                              on_frame=frame_done))
 
             feeder.start()
             fed = False
@@ -125,7 +130,8 @@ def render_local(jobs: Iterable[FrameJob], *, workers: int, threads: int, retrie
                     if fed and not running and not pending:   # left: wait for the others
                         for job in busy:
                             submit([job], pool.submit(_render_waiting, job, threads=threads,
-                                                      retries=retries, timeout=timeout))
+                                                      retries=retries, timeout=timeout,
+                                                      on_frame=frame_done))
                         busy = []
                         continue
                     kind, item = events.get()
@@ -138,21 +144,23 @@ def render_local(jobs: Iterable[FrameJob], *, workers: int, threads: int, retrie
                         fed = True
                     elif kind == "error":
                         raise item
-                    else:
-                        running.pop(item)
-                        for job, status in item.result():
-                            if isinstance(status, RenderError):
-                                errors.append(status)
-                                status = "failed"
-                            if status == "busy":    # another process renders it: wait last
-                                busy.append(job)
-                                continue
+                    elif kind == "frame":
+                        job, status = item
+                        if isinstance(status, RenderError):
+                            errors.append(status)
+                            status = "failed"
+                        if status == "busy":        # another process renders it: wait last
+                            busy.append(job)
+                        else:
                             if status == "rendered":
                                 rendered += 1
                                 if on_rendered is not None:
                                     on_rendered(job)
                             if meter is not None:
                                 meter.update(1)
+                    else:
+                        running.pop(item)
+                        item.result()       # raises what went wrong beyond a frame's error
                     launch()
             except BaseException as exc:
                 for future in running:
@@ -175,13 +183,13 @@ def render_local(jobs: Iterable[FrameJob], *, workers: int, threads: int, retrie
     return rendered, errors
 
 
-def _render_waiting(job: FrameJob, *, threads: int, retries: int,
-                    timeout: float | None) -> list[tuple[FrameJob, str | RenderError]]:
+def _render_waiting(job: FrameJob, *, threads: int, retries: int, timeout: float | None,
+                    on_frame: Callable[[FrameJob, str | RenderError], None]) -> None:
     """A frame another process held: waited for under its lock, then rendered if need be."""
     try:
-        return [(job, render_frame(job, threads=threads, retries=retries, timeout=timeout))]
+        on_frame(job, render_frame(job, threads=threads, retries=retries, timeout=timeout))
     except RenderError as exc:
-        return [(job, exc)]
+        on_frame(job, exc)
 
 
 class _LogProgress:

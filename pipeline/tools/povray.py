@@ -431,9 +431,12 @@ DENSITY_SCENE = ".flame.json"
 
 
 def render_frames(jobs: list[FrameJob], *, threads: int = 1, retries: int = 0,
-                  timeout: float | None = None) -> list[tuple[FrameJob, str | RenderError]]:
+                  timeout: float | None = None,
+                  on_frame: Callable[[FrameJob, str | RenderError], None] | None = None
+                  ) -> list[tuple[FrameJob, str | RenderError]]:
     """Render several frames, with one POV-Ray where it can: each job's status ('skipped',
     'rendered', 'busy': another process holds its lock) or its RenderError, in order.
+    ``on_frame(job, status)`` is called as soon as each frame's status is known.
 
     The frames that need rendering are taken under their locks (never waited for) and given
     to one POV-Ray in its animation mode (``+KFI``/``+KFF``), whose driver scene includes each
@@ -445,41 +448,46 @@ def render_frames(jobs: list[FrameJob], *, threads: int = 1, retries: int = 0,
 
     Raises Interrupted when a signal stopped the run (the frames finished before are kept).
     """
+    status: dict[int, str | RenderError] = {}
+
+    def report(job: FrameJob, result: str | RenderError) -> None:
+        status[job.frame] = result
+        if on_frame is not None:
+            on_frame(job, result)
+
     if len(jobs) == 1 or any(job.pov.endswith(DENSITY_SCENE) for job in jobs):
-        results: list[tuple[FrameJob, str | RenderError]] = []
         for job in jobs:
             try:
-                results.append((job, render_frame(job, threads=threads, retries=retries,
-                                                  timeout=timeout, blocking=False)))
+                report(job, render_frame(job, threads=threads, retries=retries,
+                                         timeout=timeout, blocking=False))
             except RenderError as exc:
-                results.append((job, exc))
-        return results
-    status: dict[int, str | RenderError] = {}
+                report(job, exc)
+        return [(job, status[job.frame]) for job in jobs]
     with contextlib.ExitStack() as locks:
         todo: list[tuple[FrameJob, str]] = []
         for job in jobs:
             digest = job.digest()
             if job.is_fresh(digest):
-                status[job.frame] = "skipped"
+                report(job, "skipped")
             elif not Path(job.pov).is_file():
-                status[job.frame] = RenderError(job.frame, Path(job.pov), "scene file is missing")
+                report(job, RenderError(job.frame, Path(job.pov), "scene file is missing"))
             elif not locks.enter_context(_frame_lock(job, False)):
-                status[job.frame] = "busy"
+                report(job, "busy")
             elif job.is_fresh(digest):      # rendered by another process a moment ago
-                status[job.frame] = "skipped"
+                report(job, "skipped")
             else:
                 todo.append((job, digest))
-        done = _render_batch_locked(todo, threads=threads, timeout=timeout) \
-            if len(todo) > 1 else set()
+        if len(todo) > 1:
+            _render_batch_locked(todo, threads=threads, timeout=timeout,
+                                 kept=lambda job: report(job, "rendered"))
         for job, digest in todo:
-            if job.frame in done:
-                status[job.frame] = "rendered"
+            if job.frame in status:         # kept by the run
                 continue
             try:
-                status[job.frame] = _render_locked(job, digest, threads=threads,
-                                                   retries=retries, timeout=timeout)
+                report(job, _render_locked(job, digest, threads=threads, retries=retries,
+                                           timeout=timeout))
             except RenderError as exc:
-                status[job.frame] = exc
+                report(job, exc)
     return [(job, status[job.frame]) for job in jobs]
 
 
@@ -501,20 +509,20 @@ def _png_end(data: bytes | bytearray, start: int) -> int | None:
 
 
 def _render_batch_locked(todo: list[tuple[FrameJob, str]], *, threads: int,
-                         timeout: float | None) -> set[int]:
-    """One POV-Ray in animation mode for the frames of ``todo`` (their locks held); returns
-    the frames it finished (written, stamped, logged).  Anything that keeps the run from
-    starting (a name POV-Ray could misread, the styles' link) leaves every frame to the
-    single renders, which report it."""
+                         timeout: float | None, kept: Callable[[FrameJob], None]) -> None:
+    """One POV-Ray in animation mode for the frames of ``todo`` (their locks held);
+    ``kept(job)`` is called for each frame it finished (written, stamped, logged), as it
+    does.  Anything that keeps the run from starting (a name POV-Ray could misread, the
+    styles' link) leaves every frame to the single renders, which report it."""
     first = todo[0][0]
     scenes = Path(first.pov).resolve().parent
     if any(Path(job.pov).resolve().parent != scenes or job.settings != first.settings
            or not _SAFE_NAME.fullmatch(Path(job.pov).name) for job, _ in todo):
-        return set()
+        return
     try:
         library = _styles_link(scenes, Path(first.scenes_dir))
     except OSError:
-        return set()
+        return
     driver = scenes / f".frames.{_host()}.{os.getpid()}.{threading.get_ident()}.pov"
     cases = "".join(f'#case ({i}) #include "{Path(job.pov).name}" #break\n'
                     for i, (job, _) in enumerate(todo))
@@ -523,7 +531,6 @@ def _render_batch_locked(todo: list[tuple[FrameJob, str]], *, threads: int,
     command = povray_command(driver, "-", settings, Path(library)) + \
         ["+KFI0", f"+KFF{len(todo) - 1}"]
     frames = " ".join(str(job.frame) for job, _ in todo)
-    done: set[int] = set()
     began = [time.time(), time.monotonic()]
 
     def finished(k: int, image: bytes, said: str) -> bool:
@@ -546,8 +553,8 @@ def _render_batch_locked(todo: list[tuple[FrameJob, str]], *, threads: int,
                               f"(frames {frames})\n" + said)
         os.replace(temp, png)
         write_atomic(job.stamp, digest)
-        done.add(job.frame)
         began[:] = [time.time(), time.monotonic()]
+        kept(job)
         return True
 
     try:
@@ -556,7 +563,6 @@ def _render_batch_locked(todo: list[tuple[FrameJob, str]], *, threads: int,
         _run_batch(command, scenes, timeout, len(todo), finished)
     finally:
         driver.unlink(missing_ok=True)
-    return done
 
 
 def _run_batch(command: list[str], cwd: Path, timeout: float | None, count: int,

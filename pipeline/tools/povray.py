@@ -546,13 +546,17 @@ def _render_batch_locked(todo: list[tuple[FrameJob, str]], *, threads: int,
         if problem is not None:
             temp.unlink(missing_ok=True)
             return False
-        write_atomic(job.log, f"frame {job.frame} host {socket.gethostname()} attempt 1 "
-                              f"seconds {seconds:.2f} exit 0 started {began[0]:.3f}\n"
-                              f"command: {' '.join(command)}\ncwd: {scenes}\n"
-                              f"run: frame {k + 1} of {len(todo)} of one POV-Ray "
-                              f"(frames {frames})\n" + said)
-        os.replace(temp, png)
-        write_atomic(job.stamp, digest)
+        try:
+            write_atomic(job.log, f"frame {job.frame} host {socket.gethostname()} attempt 1 "
+                                  f"seconds {seconds:.2f} exit 0 started {began[0]:.3f}\n"
+                                  f"command: {' '.join(command)}\ncwd: {scenes}\n"
+                                  f"run: frame {k + 1} of {len(todo)} of one POV-Ray "
+                                  f"(frames {frames})\n" + said)
+            os.replace(temp, png)
+            write_atomic(job.stamp, digest)
+        except OSError:             # rendered alone again, which says what could not be written
+            temp.unlink(missing_ok=True)
+            return False
         began[:] = [time.time(), time.monotonic()]
         kept(job)
         return True

@@ -327,13 +327,12 @@ def bench_movie(name: str = "cloud.yaml", *, default: bool = True) -> None:
               f"the efficiency above can reach")
         # The most any scheduling of POV-Ray could give, with nothing else working.
         from pipeline.engine.frames import POVRAY_PER_CORE
-        floor = None
+        used_by = {}                        # POV-Ray's processes' CPU, by way of running
         for label, processes, animation in (
                 ("one process per frame", POVRAY_PER_CORE * cores, False),
                 ("animation mode (+KFI/+KFF)", POVRAY_PER_CORE * cores // 2, True)):
             own, used, alone, same = povray_alone(root, processes, animation=animation)
-            if floor is None:               # the film's own way: one process a frame
-                floor = used / cores
+            used_by[animation] = used
             print(f"- POV-Ray alone, every frame again with nothing else running, {label}, "
                   f"{processes} processes: efficiency {own / (alone * cores):.3f} "
                   f"[{'ok' if own / (alone * cores) >= 0.85 else 'LOW'} vs 0.85] "
@@ -352,8 +351,9 @@ def bench_movie(name: str = "cloud.yaml", *, default: bool = True) -> None:
               f"during the render: {max(0.0, outside - first - last):.1f} s; after the last "
               f"one, besides ffmpeg: {last:.1f} s")
         print(f"- total wall {wall:6.1f} s  [{'ok' if wall <= 30 else 'SLOW'} vs 30 s]")
-        # What this machine allows today: POV-Ray's processes' CPU (one a frame, as the film
-        # renders) packed on every core with nothing else running, then ffmpeg.
+        # What this machine allows today: POV-Ray's processes' CPU (one a frame) packed on
+        # every core with nothing else running, then ffmpeg.
+        floor = used_by[False] / cores
         print(f"- the least any schedule of these POV-Ray runs could take here: their "
               f"{floor * cores:.1f} CPU-s on {cores} cores, {floor:.1f} s, and ffmpeg's "
               f"{ffmpeg:.1f} s: {floor + ffmpeg:.1f} s "

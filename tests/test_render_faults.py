@@ -23,7 +23,7 @@ from pipeline.formats.config import load_config
 from pipeline.formats.errors import StageFailed
 from pipeline.formats.images import read_image, write_image
 from pipeline.tools import povray
-from pipeline.formats.png import png_problem
+from pipeline.formats.png import png_end, png_problem
 from pipeline.tools.povray import RenderError, render_frame
 
 from .conftest import REPO, run_pipeline
@@ -56,6 +56,18 @@ def partials(root: Path) -> list[Path]:
 
 
 # --- 1. a frame counts only when it decodes completely at the configured size ----------------
+
+def test_each_png_of_a_stream_ends_where_its_iend_chunk_does(tmp_path):
+    # A run of several frames gives its PNGs one after another on standard output.
+    first = noise_png(tmp_path / "a.png").read_bytes()
+    second = noise_png(tmp_path / "b.png", 32, 18).read_bytes()
+    stream = first + second
+    assert png_end(stream) == len(first)
+    assert png_end(stream, len(first)) == len(stream)
+    assert png_end(stream[:-1], len(first)) is None        # its IEND's CRC not all there yet
+    assert png_end(first[:len(first) // 2]) is None
+    assert png_end(stream, 1) is None                      # not the start of a PNG
+
 
 def test_a_truncated_frame_is_rendered_again_and_only_it(tmp_path):
     pipeline = Pipeline(load_config(CONFIG), tmp_path, quiet=True)

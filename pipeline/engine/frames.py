@@ -99,13 +99,14 @@ def render_local(jobs: Iterable[FrameJob], *, workers: int, threads: int, retrie
 
     feeder = threading.Thread(target=feed, name="frame-feeder", daemon=True)
     try:
-        with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
-            running: dict[Future, list[FrameJob]] = {}
+        slots = max(1, workers)
+        with ThreadPoolExecutor(max_workers=slots) as pool:
+            running: set[Future] = set()           # runs of POV-Ray, one a worker
             pending: deque[FrameJob] = deque()   # scenes written, no POV-Ray free yet
             busy: list[FrameJob] = []       # rendered by another process: waited for last
 
-            def submit(batch: list[FrameJob], future: Future) -> None:
-                running[future] = batch
+            def submit(future: Future) -> None:
+                running.add(future)
                 future.add_done_callback(lambda f: events.put(("done", f)))
 
             def frame_done(job: FrameJob, status: str | RenderError) -> None:
@@ -116,12 +117,11 @@ def render_local(jobs: Iterable[FrameJob], *, workers: int, threads: int, retrie
                 # Each free POV-Ray takes its share of the frames waiting, up to
                 # FRAMES_PER_RUN in one run: one at a time while the scenes come in, and
                 # again at the end, so that no core is left idle behind a long run.
-                while pending and len(running) < max(1, workers):
-                    size = min(FRAMES_PER_RUN, -(-len(pending) // max(1, workers)))
+                while pending and len(running) < slots:
+                    size = min(FRAMES_PER_RUN, -(-len(pending) // slots))
                     batch = [pending.popleft() for _ in range(size)]
-                    submit(batch, pool.submit(render_frames, batch, threads=threads,
-                                              retries=retries, timeout=timeout,
-                                              on_frame=frame_done))
+                    submit(pool.submit(render_frames, batch, threads=threads, retries=retries,
+                                       timeout=timeout, on_frame=frame_done))
 
             feeder.start()
             fed = False
@@ -129,9 +129,9 @@ def render_local(jobs: Iterable[FrameJob], *, workers: int, threads: int, retrie
                 while not fed or running or pending or busy:
                     if fed and not running and not pending:   # left: wait for the others
                         for job in busy:
-                            submit([job], pool.submit(_render_waiting, job, threads=threads,
-                                                      retries=retries, timeout=timeout,
-                                                      on_frame=frame_done))
+                            submit(pool.submit(_render_waiting, job, threads=threads,
+                                               retries=retries, timeout=timeout,
+                                               on_frame=frame_done))
                         busy = []
                         continue
                     kind, item = events.get()
@@ -159,7 +159,7 @@ def render_local(jobs: Iterable[FrameJob], *, workers: int, threads: int, retrie
                             if meter is not None:
                                 meter.update(1)
                     else:
-                        running.pop(item)
+                        running.discard(item)
                         item.result()       # raises what went wrong beyond a frame's error
                     launch()
             except BaseException as exc:

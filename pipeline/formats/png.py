@@ -14,7 +14,7 @@ import io
 import zlib
 from pathlib import Path
 
-__all__ = ["png_problem", "png_bytes_problem"]
+__all__ = ["png_problem", "png_bytes_problem", "png_end"]
 
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 _CHANNELS = {0: 1, 2: 3, 3: 1, 4: 2, 6: 4}
@@ -50,6 +50,23 @@ def png_problem(path: str | Path, width: int, height: int) -> str | None:
 def png_bytes_problem(data: bytes, width: int, height: int) -> str | None:
     """:func:`png_problem` for a PNG held in memory."""
     return _png_stream_problem(io.BytesIO(data), width, height)
+
+
+def png_end(data: bytes | bytearray, start: int = 0) -> int | None:
+    """Where the PNG that begins at ``start`` of ``data`` ends (after its IEND chunk), from its
+    chunks' lengths alone; None while it is incomplete, or when it does not begin as a PNG.
+    (Several PNGs one after another in a stream: each one's end is the next one's start.)"""
+    if data[start:start + 8] != _PNG_SIGNATURE:
+        return None
+    at = start + 8
+    while at + 8 <= len(data):
+        end = at + 12 + int.from_bytes(data[at:at + 4], "big")   # length, type, data, CRC
+        if end > len(data):
+            return None
+        if data[at + 4:at + 8] == b"IEND":
+            return end
+        at = end
+    return None
 
 
 def _png_stream_problem(f, width: int, height: int) -> str | None:

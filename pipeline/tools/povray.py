@@ -57,7 +57,7 @@ from pathlib import Path
 from typing import Callable, Iterator
 
 from ..formats.files import read_text_or_none, write_atomic
-from ..formats.png import png_bytes_problem, png_problem
+from ..formats.png import png_bytes_problem, png_end, png_problem
 from ..formats.workspace import Workspace, frame_name
 from .children import (Interrupted, check_stop, kill_process_group, register_child,
                        stop_requested, unregister_child)
@@ -332,11 +332,17 @@ def _run_povray(command: list[str], cwd: Path, timeout: float | None,
         return (bytes(out), bytes(err).decode(errors="replace"),
                 None if ended_early else process.returncode, timed_out)
     finally:
-        if ended_early and stop_requested() is None:
-            threading.Thread(target=_await_exit, args=(process,), daemon=True,
-                             name="POV-Ray's exit").start()
-        else:
-            _close(process)
+        _let_go(process, ended_early)
+
+
+def _let_go(process: subprocess.Popen, done: bool) -> None:
+    """A POV-Ray whose frames are all ``done`` exits on its own, awaited beside the next
+    frames; any other (failed, out of time, stopped, or a signal on its way) is ended now."""
+    if done and stop_requested() is None:
+        threading.Thread(target=_await_exit, args=(process,), daemon=True,
+                         name="POV-Ray's exit").start()
+    else:
+        _close(process)
 
 
 def _read_until_done(process: subprocess.Popen, out: bytearray, err: bytearray,
@@ -410,20 +416,33 @@ def render_frame(job: FrameJob, *, threads: int = 1, retries: int = 0,
     Interrupted
         When a signal stopped the run (nothing is retried then).
     """
-    digest = job.digest()          # hashes the frame's inputs: once per call
-    if job.is_fresh(digest):
-        return "skipped"
-    pov = Path(job.pov)
-    if not pov.is_file():
-        raise RenderError(job.frame, pov, "scene file is missing")
-    with _frame_lock(job, blocking) as held:
-        if not held:
-            return "busy"
-        if job.is_fresh(digest):    # rendered by another process while we waited
-            return "skipped"
-        if pov.name.endswith(DENSITY_SCENE):
+    with contextlib.ExitStack() as lock:
+        digest, status = _take(job, lock, blocking)
+        if isinstance(status, RenderError):
+            raise status
+        if status is not None:
+            return status
+        if job.pov.endswith(DENSITY_SCENE):
             return _render_density_locked(job, digest)
         return _render_locked(job, digest, threads=threads, retries=retries, timeout=timeout)
+
+
+def _take(job: FrameJob, lock: contextlib.ExitStack,
+          blocking: bool) -> tuple[str, str | RenderError | None]:
+    """The frame's digest (its inputs hashed: once per call) and, when it is not this
+    process's to render, why: 'skipped' (fresh), 'busy' (another process holds its lock and
+    ``blocking`` is False) or a RenderError (no scene).  Otherwise (status None) its lock is
+    held in ``lock`` and it is still stale."""
+    digest = job.digest()
+    if job.is_fresh(digest):
+        return digest, "skipped"
+    if not Path(job.pov).is_file():
+        return digest, RenderError(job.frame, Path(job.pov), "scene file is missing")
+    if not lock.enter_context(_frame_lock(job, blocking)):
+        return digest, "busy"
+    if job.is_fresh(digest):        # rendered by another process while we waited
+        return digest, "skipped"
+    return digest, None
 
 
 # The density style's scene file: rendered in this process by pipeline/scene/flame.py.
@@ -444,7 +463,8 @@ def render_frames(jobs: list[FrameJob], *, threads: int = 1, retries: int = 0,
     PNGs come one after another on standard output, and each frame is written, stamped and
     logged as soon as its image is whole and its statistics are out.  A frame the run did
     not finish (POV-Ray failed on it, or ran out of time) and every frame after it are then
-    rendered one POV-Ray each, with their retries, which name what went wrong.
+    rendered one POV-Ray each, with their retries, which name what went wrong.  A density
+    frame is drawn here, as :func:`render_frame` draws it.
 
     Raises Interrupted when a signal stopped the run (the frames finished before are kept).
     """
@@ -455,26 +475,14 @@ def render_frames(jobs: list[FrameJob], *, threads: int = 1, retries: int = 0,
         if on_frame is not None:
             on_frame(job, result)
 
-    if len(jobs) == 1 or any(job.pov.endswith(DENSITY_SCENE) for job in jobs):
-        for job in jobs:
-            try:
-                report(job, render_frame(job, threads=threads, retries=retries,
-                                         timeout=timeout, blocking=False))
-            except RenderError as exc:
-                report(job, exc)
-        return [(job, status[job.frame]) for job in jobs]
     with contextlib.ExitStack() as locks:
         todo: list[tuple[FrameJob, str]] = []
         for job in jobs:
-            digest = job.digest()
-            if job.is_fresh(digest):
-                report(job, "skipped")
-            elif not Path(job.pov).is_file():
-                report(job, RenderError(job.frame, Path(job.pov), "scene file is missing"))
-            elif not locks.enter_context(_frame_lock(job, False)):
-                report(job, "busy")
-            elif job.is_fresh(digest):      # rendered by another process a moment ago
-                report(job, "skipped")
+            digest, taken = _take(job, locks, blocking=False)
+            if taken is not None:
+                report(job, taken)
+            elif job.pov.endswith(DENSITY_SCENE):   # drawn here, no POV-Ray
+                report(job, _render_density_locked(job, digest))
             else:
                 todo.append((job, digest))
         if len(todo) > 1:
@@ -489,23 +497,6 @@ def render_frames(jobs: list[FrameJob], *, threads: int = 1, retries: int = 0,
             except RenderError as exc:
                 report(job, exc)
     return [(job, status[job.frame]) for job in jobs]
-
-
-def _png_end(data: bytes | bytearray, start: int) -> int | None:
-    """Where the PNG that begins at ``start`` ends (after its IEND chunk), walking its chunks;
-    None while it is incomplete, or when what is there is not a PNG's chunk structure."""
-    if data[start:start + 8] != b"\x89PNG\r\n\x1a\n":
-        return None
-    at = start + 8
-    while at + 8 <= len(data):
-        length = int.from_bytes(data[at:at + 4], "big")
-        end = at + 12 + length              # length, type, data, CRC
-        if end > len(data):
-            return None
-        if data[at + 4:at + 8] == b"IEND":
-            return end
-        at = end
-    return None
 
 
 def _render_batch_locked(todo: list[tuple[FrameJob, str]], *, threads: int,
@@ -602,7 +593,7 @@ def _run_batch(command: list[str], cwd: Path, timeout: float | None, count: int,
                         key.data.extend(chunk)
                 # Each frame whose image is whole and whose statistics are out, in order.
                 while kept < count:
-                    image_end = _png_end(out, image_at)
+                    image_end = png_end(out, image_at)
                     figures = _LAST_FIGURES.search(err, said_at)
                     if image_end is None or figures is None:
                         break
@@ -613,11 +604,7 @@ def _run_batch(command: list[str], cwd: Path, timeout: float | None, count: int,
                     deadline = None if timeout is None else time.monotonic() + timeout
         ended_early = kept == count and b"POV-Ray finished" not in err
     finally:
-        if ended_early and stop_requested() is None:
-            threading.Thread(target=_await_exit, args=(process,), daemon=True,
-                             name="POV-Ray's exit").start()
-        else:
-            _close(process)             # kills the group if it is still running
+        _let_go(process, ended_early)
 
 
 def _render_density_locked(job: FrameJob, digest: str) -> str:
